@@ -1,0 +1,8 @@
+//! One module per subcommand.
+
+pub mod detect;
+pub mod frontend;
+pub mod ground;
+pub mod label;
+pub mod realism;
+pub mod simulate;

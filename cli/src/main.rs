@@ -1,0 +1,46 @@
+//! The `radar-ogm` command-line tool.
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+/// radar-ogm: radar-only first-return occupancy grid mapping.
+#[derive(Parser, Debug)]
+#[command(name = "radar-ogm", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run the radar frontend: ADC frame(s) → range–Doppler–azimuth cube(s).
+    Frontend(cmd::frontend::Args),
+    /// Write a synthetic dataset (DESIGN.md §4) of N scenes × M frames.
+    Simulate(cmd::simulate::Args),
+    /// Print the simulator's realism report per preset.
+    Realism(cmd::realism::Args),
+    /// Patchwork++ ground segmentation of LiDAR scans → per-point ground masks.
+    Ground(cmd::ground::Args),
+    /// Label a sequence: LiDAR → first-return target and validity mask.
+    Label(cmd::label::Args),
+    /// Two-stage OS-CFAR detection on a cube, or the 2-D stage on a power map.
+    Detect(cmd::detect::Args),
+}
+
+fn main() {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Frontend(a) => cmd::frontend::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Realism(a) => cmd::realism::run(a),
+        Command::Ground(a) => cmd::ground::run(a),
+        Command::Label(a) => cmd::label::run(a),
+        Command::Detect(a) => cmd::detect::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,1 @@
+//! `radar-ogm-cfar` (under construction).

@@ -1,0 +1,1 @@
+//! `radar-ogm-frontend` (under construction).

@@ -1,0 +1,1 @@
+//! `radar-ogm-sim` (under construction).

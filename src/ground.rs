@@ -1,0 +1,33 @@
+//! [`GroundSegmenter`]: LiDAR point cloud → ground and non-ground sets.
+
+use crate::error::Result;
+use crate::pointcloud::PointCloud;
+
+/// Per-point ground labels of one sweep, in input order.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct GroundLabels {
+    /// `true` where the point is ground.
+    pub is_ground: Vec<bool>,
+}
+
+impl GroundLabels {
+    /// Indices of ground points.
+    pub fn ground_indices(&self) -> Vec<usize> {
+        self.is_ground.iter().enumerate().filter(|(_, &g)| g).map(|(i, _)| i).collect()
+    }
+    /// Indices of non-ground points.
+    pub fn nonground_indices(&self) -> Vec<usize> {
+        self.is_ground.iter().enumerate().filter(|(_, &g)| !g).map(|(i, _)| i).collect()
+    }
+}
+
+/// Splits a LiDAR sweep (sensor frame, z up, sensor at the origin) into ground and non-ground.
+///
+/// Segmenters may keep adaptive state across sweeps of one sequence; [`reset`](Self::reset)
+/// returns them to their initial state.
+pub trait GroundSegmenter: Send {
+    /// Label every point of a sweep.
+    fn segment(&mut self, cloud: &PointCloud) -> Result<GroundLabels>;
+    /// Forget adaptive state.
+    fn reset(&mut self);
+}

@@ -1,0 +1,77 @@
+//! # radar-ogm
+//!
+//! Radar-only **first-return occupancy grid mapping** on the radar's own polar range–azimuth
+//! grid, supervised offline by LiDAR (the system of the thesis "LiDAR-Supervised First-Return
+//! Occupancy Grid Mapping for Automotive Radar on the RaDelft Dataset").
+//!
+//! Per azimuth column the world is summarised by its **first return**: free space up to the
+//! nearest obstacle, the obstacle, unknown behind it — or *no-hit* (the whole column free).
+//!
+//! ## The pipeline
+//!
+//! ```text
+//! FrameSource ──► RadarFrontend ──► OccupancyEstimator ──► GridRenderer ──► metrics
+//! (sim, RaDelft)  (ADC → RdaCube)   (CFAR-ISM, ONNX, …)    (polar, BEV, ROS)  (IoU, MAE)
+//!       │
+//!       └─ LiDAR sweep ──► GroundSegmenter ──► labels (first-return target, valid mask)
+//! ```
+//!
+//! * A [`FrameSource`] yields [`SensorFrame`]s in time order: radar data (an [`AdcFrame`] or an
+//!   [`RdaCube`]), an optional LiDAR sweep, and access to the [`OdometryTrack`].
+//! * A [`RadarFrontend`] turns ADC samples into an [`RdaCube`] (linear magnitude, (R, D, A)) on
+//!   a [`PolarGeometry`] derived from a [`SensorConfig`].
+//! * An [`OccupancyEstimator`] — the plugin trait — turns a cube (and optionally the vehicle
+//!   pose) into an [`Estimate`]: a [`FirstReturn`] per column, a [`ThreeStateGrid`] and, where
+//!   the method has them, a [`FirstReturnDistribution`] or log-odds. Estimators are built by
+//!   name from serde configs through an [`EstimatorRegistry`].
+//! * Renderers turn first returns into grids: polar (soft and hard, thesis eqs. 3.29–3.36),
+//!   Cartesian bird's-eye view, ROS `nav_msgs/OccupancyGrid`.
+//! * Metrics (thesis §3.2.4) compare a prediction with the LiDAR-derived target over the
+//!   [`ValidMask`] only.
+//!
+//! ## Conventions
+//!
+//! Radar frame x forward, y left, z up, metres, right-handed; azimuth θ = atan2(y, x) positive
+//! to the left; range is slant range. Grids are (R, A): range rows, azimuth columns, column 0
+//! the leftmost. Cube values are linear magnitude. Time is f64 seconds; poses are
+//! `nalgebra::Isometry3<f64>` (world ← vehicle), extrinsics vehicle ← sensor. The no-hit
+//! index of a column is R. See `DESIGN.md` for the full contract.
+#![deny(missing_docs)]
+
+pub mod adc;
+pub mod convert;
+pub mod cube;
+pub mod error;
+pub mod estimator;
+pub mod first_return;
+pub mod frontend;
+pub mod geometry;
+pub mod grid;
+pub mod ground;
+pub mod odometry;
+pub mod pointcloud;
+pub mod render;
+pub mod source;
+
+pub use adc::AdcFrame;
+pub use cube::RdaCube;
+pub use error::{Error, Result};
+pub use estimator::{Estimate, EstimatorConfig, EstimatorInput, EstimatorRegistry, OccupancyEstimator};
+pub use first_return::{FirstReturn, FirstReturnDistribution};
+pub use frontend::RadarFrontend;
+pub use geometry::{PolarGeometry, SensorConfig};
+pub use grid::{CellState, SoftGrid, ThreeStateGrid, ValidMask};
+pub use ground::{GroundLabels, GroundSegmenter};
+pub use odometry::OdometryTrack;
+pub use pointcloud::PointCloud;
+pub use source::{FrameSource, LidarSweep, RadarData, SensorFrame};
+
+/// The names most programs need.
+pub mod prelude {
+    pub use crate::{
+        AdcFrame, CellState, Error, Estimate, EstimatorConfig, EstimatorInput, EstimatorRegistry, FirstReturn,
+        FirstReturnDistribution, FrameSource, GroundSegmenter, OccupancyEstimator, OdometryTrack, PointCloud,
+        PolarGeometry, RadarData, RadarFrontend, RdaCube, Result, SensorConfig, SensorFrame, SoftGrid, ThreeStateGrid,
+        ValidMask,
+    };
+}
