@@ -5,4 +5,8 @@
 //! built in parallel and meet at the scatterer list.
 #![deny(missing_docs)]
 
+pub mod error;
+pub mod radar;
 pub mod scatterer;
+
+pub use error::SimError;
