@@ -48,10 +48,14 @@ pub mod frontend;
 pub mod geometry;
 pub mod grid;
 pub mod ground;
+pub mod metrics;
 pub mod odometry;
 pub mod pointcloud;
 pub mod render;
+pub mod renderer;
 pub mod source;
+#[cfg(feature = "testkit")]
+pub mod testkit;
 
 pub use adc::AdcFrame;
 pub use cube::RdaCube;
@@ -62,16 +66,19 @@ pub use frontend::RadarFrontend;
 pub use geometry::{PolarGeometry, SensorConfig};
 pub use grid::{CellState, SoftGrid, ThreeStateGrid, ValidMask};
 pub use ground::{GroundLabels, GroundSegmenter};
+pub use metrics::{Evaluator, FrameMetrics, MethodSummary, MetricsReport, SequenceMetrics};
 pub use odometry::OdometryTrack;
 pub use pointcloud::PointCloud;
+pub use render::{BevRenderer, BevSpec, PolarRenderer, RosExporter};
+pub use renderer::GridRenderer;
 pub use source::{FrameSource, LidarSweep, RadarData, SensorFrame};
 
 /// The names most programs need.
 pub mod prelude {
     pub use crate::{
         AdcFrame, CellState, Error, Estimate, EstimatorConfig, EstimatorInput, EstimatorRegistry, FirstReturn,
-        FirstReturnDistribution, FrameSource, GroundSegmenter, OccupancyEstimator, OdometryTrack, PointCloud,
-        PolarGeometry, RadarData, RadarFrontend, RdaCube, Result, SensorConfig, SensorFrame, SoftGrid, ThreeStateGrid,
-        ValidMask,
+        FirstReturnDistribution, FrameSource, GridRenderer, GroundSegmenter, OccupancyEstimator, OdometryTrack,
+        PointCloud, PolarGeometry, RadarData, RadarFrontend, RdaCube, Result, SensorConfig, SensorFrame, SoftGrid,
+        ThreeStateGrid, ValidMask,
     };
 }

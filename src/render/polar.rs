@@ -1,20 +1,196 @@
-//! Polar rendering on the radar grid.
+//! Polar rendering on the radar grid (thesis eqs. 3.29–3.36).
+//!
+//! Both renderers work column by column: column θ of the output depends only on column θ of
+//! the input. Outputs are (R, A), range rows near to far, azimuth columns left to right.
 
-use crate::first_return::FirstReturn;
-use crate::grid::{CellState, ThreeStateGrid};
+use crate::error::{Error, Result};
+use crate::first_return::{FirstReturn, FirstReturnDistribution};
+use crate::geometry::PolarGeometry;
+use crate::grid::{CellState, SoftGrid, ThreeStateGrid};
+use crate::renderer::GridRenderer;
+
+/// The state of range bin `range_bin` in a column whose first return is `first_return`
+/// (R = no-hit): free before, occupied at, unknown after (eq. 3.35). A no-hit column has
+/// `first_return = R > range_bin` for every row, so it is free everywhere (eq. 3.36).
+#[inline]
+pub fn hard_state(range_bin: usize, first_return: usize) -> CellState {
+    match range_bin.cmp(&first_return) {
+        std::cmp::Ordering::Less => CellState::Free,
+        std::cmp::Ordering::Equal => CellState::Occupied,
+        std::cmp::Ordering::Greater => CellState::Unknown,
+    }
+}
 
 /// Hard rendering (thesis eqs. 3.35–3.36): free before the first return, occupied at it,
 /// unknown after; a no-hit column is entirely free. Output (R, A).
 pub fn render_hard(first_return: &FirstReturn) -> ThreeStateGrid {
-    let (r, a) = (first_return.range_bins(), first_return.azimuth_bins());
-    let mut grid = ThreeStateGrid::filled(r, a, CellState::Free);
-    for (col, &t) in first_return.bins().iter().enumerate() {
-        if t < r {
-            grid.cells[[t, col]] = CellState::Occupied;
-            for row in t + 1..r {
-                grid.cells[[row, col]] = CellState::Unknown;
-            }
+    let mut grid = ThreeStateGrid::filled(first_return.range_bins(), first_return.azimuth_bins(), CellState::Free);
+    fill_hard(first_return, &mut grid);
+    grid
+}
+
+/// [`render_hard`] into a caller-owned (R, A) grid; no allocation. Errors if the grid's shape is
+/// not (R, A) of the first return.
+pub fn render_hard_into(first_return: &FirstReturn, out: &mut ThreeStateGrid) -> Result<()> {
+    let expected = (first_return.range_bins(), first_return.azimuth_bins());
+    if out.dim() != expected {
+        return Err(Error::shape(
+            "hard render output grid",
+            format!("{expected:?} (R, A)"),
+            format!("{:?}", out.dim()),
+        ));
+    }
+    fill_hard(first_return, out);
+    Ok(())
+}
+
+fn fill_hard(first_return: &FirstReturn, out: &mut ThreeStateGrid) {
+    let bins = first_return.bins();
+    // Row-major traversal: the output is written contiguously (A fastest).
+    for (range_bin, mut row) in out.cells.outer_iter_mut().enumerate() {
+        for (cell, &t) in row.iter_mut().zip(bins) {
+            *cell = hard_state(range_bin, t);
         }
     }
+}
+
+/// Soft rendering (thesis eqs. 3.29–3.34) of an A × (R+1) first-return distribution into an
+/// (R, A) [`SoftGrid`]:
+///
+/// * P_occ(r) = p_r,
+/// * P_unknown(r) = Σ_{k<r} p_k,
+/// * P_free(r) = 1 − Σ_{k≤r} p_k = p_nohit + Σ_{k>r} p_k (no-hit mass is free everywhere).
+///
+/// The free probability is computed as the suffix sum (no cancellation), all sums in f64, and
+/// each cell is normalised by its own three-way sum before the cast to f32, so every cell's
+/// three values are non-negative and sum to 1 within 1e-6.
+pub fn render_soft(distribution: &FirstReturnDistribution) -> SoftGrid {
+    let mut grid = SoftGrid::zeros(distribution.range_bins(), distribution.azimuth_bins());
+    fill_soft(distribution, &mut grid);
     grid
+}
+
+/// [`render_soft`] into a caller-owned (R, A) [`SoftGrid`]; no allocation. Errors if any of the
+/// three arrays is not (R, A) of the distribution.
+pub fn render_soft_into(distribution: &FirstReturnDistribution, out: &mut SoftGrid) -> Result<()> {
+    let expected = (distribution.range_bins(), distribution.azimuth_bins());
+    for (name, dim) in [("free", out.free.dim()), ("occupied", out.occupied.dim()), ("unknown", out.unknown.dim())] {
+        if dim != expected {
+            return Err(Error::shape(
+                format!("soft render output `{name}` array"),
+                format!("{expected:?} (R, A)"),
+                format!("{dim:?}"),
+            ));
+        }
+    }
+    fill_soft(distribution, out);
+    Ok(())
+}
+
+fn fill_soft(distribution: &FirstReturnDistribution, out: &mut SoftGrid) {
+    let range_bins = distribution.range_bins();
+    let probs = distribution.probabilities();
+    for (azimuth_bin, column) in probs.outer_iter().enumerate() {
+        // Total mass of the row (1 up to rounding; using it keeps free + occ + unknown exact).
+        let total: f64 = column.iter().sum();
+        // One backward pass, far to near: the free suffix sum grows by p_r after row r, the
+        // unknown prefix sum shrinks by p_r before it.
+        let mut suffix = column[range_bins]; // no-hit mass, free at every range
+        let mut prefix_after = total - suffix; // Σ_{k<R} p_k, decremented as r goes down
+        for range_bin in (0..range_bins).rev() {
+            let occupied = column[range_bin];
+            prefix_after -= occupied;
+            // Σ_{k<r} p_k; the running subtraction can undershoot zero by rounding.
+            let unknown = prefix_after.max(0.0);
+            let free = suffix;
+            let sum = free + occupied + unknown;
+            // sum > 0 always: p_nohit + Σ p_k = total > 0 splits into these three parts.
+            let inv = if sum > 0.0 { 1.0 / sum } else { 0.0 };
+            out.free[[range_bin, azimuth_bin]] = (free * inv) as f32;
+            out.occupied[[range_bin, azimuth_bin]] = (occupied * inv) as f32;
+            out.unknown[[range_bin, azimuth_bin]] = (unknown * inv) as f32;
+            suffix += occupied;
+        }
+    }
+}
+
+/// The polar renderer: the identity output space (the radar's own (R, A) grid) for one
+/// geometry. Renders a [`FirstReturn`] hard into a [`ThreeStateGrid`] and a
+/// [`FirstReturnDistribution`] soft into a [`SoftGrid`]; inputs must match the geometry.
+#[derive(Clone, Debug)]
+pub struct PolarRenderer {
+    geometry: PolarGeometry,
+}
+
+impl PolarRenderer {
+    /// A renderer for one geometry.
+    pub fn new(geometry: &PolarGeometry) -> Self {
+        PolarRenderer { geometry: geometry.clone() }
+    }
+    /// The geometry.
+    pub fn geometry(&self) -> &PolarGeometry {
+        &self.geometry
+    }
+    fn check_input(&self, what: &str, range_bins: usize, azimuth_bins: usize) -> Result<()> {
+        let expected = self.geometry.grid_shape();
+        if (range_bins, azimuth_bins) != expected {
+            return Err(Error::shape(
+                format!("{what} for geometry `{}`", self.geometry.name()),
+                format!("R = {}, A = {}", expected.0, expected.1),
+                format!("R = {range_bins}, A = {azimuth_bins}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl GridRenderer<FirstReturn> for PolarRenderer {
+    type Output = ThreeStateGrid;
+    fn name(&self) -> &str {
+        "polar-hard"
+    }
+    fn allocate(&self) -> ThreeStateGrid {
+        let (r, a) = self.geometry.grid_shape();
+        ThreeStateGrid::filled(r, a, CellState::Unknown)
+    }
+    fn render_into(&self, input: &FirstReturn, out: &mut ThreeStateGrid) -> Result<()> {
+        self.check_input("first return", input.range_bins(), input.azimuth_bins())?;
+        render_hard_into(input, out)
+    }
+}
+
+impl GridRenderer<FirstReturnDistribution> for PolarRenderer {
+    type Output = SoftGrid;
+    fn name(&self) -> &str {
+        "polar-soft"
+    }
+    fn allocate(&self) -> SoftGrid {
+        let (r, a) = self.geometry.grid_shape();
+        SoftGrid::zeros(r, a)
+    }
+    fn render_into(&self, input: &FirstReturnDistribution, out: &mut SoftGrid) -> Result<()> {
+        self.check_input("first-return distribution", input.range_bins(), input.azimuth_bins())?;
+        render_soft_into(input, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    #[test]
+    fn soft_column_matches_equations() {
+        // One column, R = 3: p = [0.1, 0.2, 0.3 | no-hit 0.4].
+        let d = FirstReturnDistribution::from_probabilities(array![[0.1, 0.2, 0.3, 0.4]], 1e-9).unwrap();
+        let g = render_soft(&d);
+        let occ = [0.1, 0.2, 0.3];
+        let unk = [0.0, 0.1, 0.3];
+        let free = [0.9, 0.7, 0.4];
+        for r in 0..3 {
+            assert!((g.occupied[[r, 0]] as f64 - occ[r]).abs() < 1e-7);
+            assert!((g.unknown[[r, 0]] as f64 - unk[r]).abs() < 1e-7);
+            assert!((g.free[[r, 0]] as f64 - free[r]).abs() < 1e-7);
+        }
+    }
 }

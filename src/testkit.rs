@@ -1,0 +1,596 @@
+//! Conformance kit for estimators and renderers (feature `testkit`).
+//!
+//! * [`strategies`]: proptest strategies with **bounded floats** (never NaN or infinite) for
+//!   first-return distributions (random logits → softmax, one-hot, spread), first returns and
+//!   grids.
+//! * [`fixtures`]: small deterministic inputs — seeded radar cubes of any geometry (noise floor,
+//!   a wall, point targets) and a wall-like first return.
+//! * [`check_estimator`]: the conformance suite every [`OccupancyEstimator`] plugin runs in
+//!   its tests.
+//! * [`check_visibility_consistent`]: the structural invariant of first-return grids.
+//!
+//! A plugin enables it as a dev-dependency:
+//! `radar-ogm = { workspace = true, features = ["testkit"] }`.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use nalgebra::Isometry3;
+
+use crate::cube::RdaCube;
+use crate::estimator::{Estimate, EstimatorInput, OccupancyEstimator};
+use crate::first_return::FirstReturn;
+use crate::geometry::PolarGeometry;
+use crate::grid::{CellState, ThreeStateGrid};
+use crate::render::render_hard;
+
+/// Check the visibility structure of a three-state grid: along every column (near to far)
+/// zero or more free cells, then at most one occupied cell, then zero or more unknown cells.
+/// Returns the first offending (range bin, azimuth bin) and why.
+pub fn check_visibility_consistent(grid: &ThreeStateGrid) -> Result<(), String> {
+    for (azimuth_bin, column) in grid.cells.columns().into_iter().enumerate() {
+        // Phase 0: free run; 1: just saw the occupied cell; 2: unknown run.
+        let mut phase = 0u8;
+        for (range_bin, &state) in column.iter().enumerate() {
+            let next = match (phase, state) {
+                (0, CellState::Free) => 0,
+                (0, CellState::Occupied) => 1,
+                (_, CellState::Unknown) => 2,
+                (p, s) => {
+                    return Err(format!(
+                        "column {azimuth_bin}, range bin {range_bin}: {s:?} after {}",
+                        ["free", "the occupied cell", "unknown"][p as usize]
+                    ))
+                }
+            };
+            phase = next;
+        }
+    }
+    Ok(())
+}
+
+/// Proptest strategies with bounded floats (no NaN, no infinity).
+pub mod strategies {
+    use ndarray::Array2;
+    use proptest::prelude::*;
+
+    use crate::first_return::{FirstReturn, FirstReturnDistribution};
+    use crate::grid::{CellState, ThreeStateGrid};
+
+    /// Logits are drawn from [−LOGIT_BOUND, LOGIT_BOUND].
+    pub const LOGIT_BOUND: f32 = 30.0;
+
+    /// Small grid shapes (A, R): 1..=12 azimuth columns, 1..=40 range bins.
+    pub fn small_shape() -> impl Strategy<Value = (usize, usize)> {
+        (1usize..=12, 1usize..=40)
+    }
+
+    /// A × (R+1) logits in [−LOGIT_BOUND, LOGIT_BOUND].
+    pub fn logits(azimuth_bins: usize, range_bins: usize) -> impl Strategy<Value = Array2<f32>> {
+        let n = range_bins + 1;
+        proptest::collection::vec(-LOGIT_BOUND..=LOGIT_BOUND, azimuth_bins * n).prop_map(move |v| {
+            Array2::from_shape_vec((azimuth_bins, n), v).unwrap_or_else(|_| Array2::zeros((azimuth_bins, n)))
+        })
+    }
+
+    /// Softmax of bounded random logits.
+    pub fn softmax_distribution(
+        azimuth_bins: usize,
+        range_bins: usize,
+    ) -> impl Strategy<Value = FirstReturnDistribution> {
+        logits(azimuth_bins, range_bins)
+            .prop_filter_map("finite logits", |l| FirstReturnDistribution::from_logits(l.view()).ok())
+    }
+
+    /// A first return per column: a hit in 0..R (weight 3) or no-hit R (weight 1).
+    pub fn first_return(azimuth_bins: usize, range_bins: usize) -> impl Strategy<Value = FirstReturn> {
+        let bin = prop_oneof![3 => 0..range_bins, 1 => Just(range_bins)];
+        proptest::collection::vec(bin, azimuth_bins)
+            .prop_filter_map("bins within 0..=R", move |bins| FirstReturn::new(bins, range_bins).ok())
+    }
+
+    /// The one-hot distribution of a random first return.
+    pub fn one_hot_distribution(
+        azimuth_bins: usize,
+        range_bins: usize,
+    ) -> impl Strategy<Value = FirstReturnDistribution> {
+        first_return(azimuth_bins, range_bins).prop_map(|fr| FirstReturnDistribution::one_hot(&fr))
+    }
+
+    /// A spread distribution per column: a Gaussian bump over the range bins (centre anywhere
+    /// in 0..R, width 0.3–R/2 bins) carrying mass 1 − q, plus no-hit mass q ∈ [0, 1].
+    pub fn spread_distribution(
+        azimuth_bins: usize,
+        range_bins: usize,
+    ) -> impl Strategy<Value = FirstReturnDistribution> {
+        let r = range_bins as f64;
+        let column = (0.0..r, 0.3..(0.5 * r).max(0.31), 0.0..=1.0f64);
+        proptest::collection::vec(column, azimuth_bins).prop_filter_map("normalisable bump", move |cols| {
+            let n = range_bins + 1;
+            let mut probs = Array2::<f64>::zeros((azimuth_bins, n));
+            for (a, (centre, width, no_hit)) in cols.into_iter().enumerate() {
+                let bump: Vec<f64> =
+                    (0..range_bins).map(|k| (-0.5 * ((k as f64 - centre) / width).powi(2)).exp()).collect();
+                let total: f64 = bump.iter().sum();
+                for (k, b) in bump.iter().enumerate() {
+                    probs[[a, k]] = (1.0 - no_hit) * b / total;
+                }
+                probs[[a, range_bins]] = no_hit;
+            }
+            FirstReturnDistribution::from_probabilities(probs, 1e-9).ok()
+        })
+    }
+
+    /// Any of the three distribution families.
+    pub fn distribution(azimuth_bins: usize, range_bins: usize) -> impl Strategy<Value = FirstReturnDistribution> {
+        prop_oneof![
+            softmax_distribution(azimuth_bins, range_bins),
+            one_hot_distribution(azimuth_bins, range_bins),
+            spread_distribution(azimuth_bins, range_bins),
+        ]
+    }
+
+    /// A distribution of a random small shape.
+    pub fn any_distribution() -> impl Strategy<Value = FirstReturnDistribution> {
+        small_shape().prop_flat_map(|(a, r)| distribution(a, r))
+    }
+
+    /// A first return of a random small shape.
+    pub fn any_first_return() -> impl Strategy<Value = FirstReturn> {
+        small_shape().prop_flat_map(|(a, r)| first_return(a, r))
+    }
+
+    /// A random cell state.
+    pub fn cell_state() -> impl Strategy<Value = CellState> {
+        prop_oneof![Just(CellState::Free), Just(CellState::Occupied), Just(CellState::Unknown)]
+    }
+
+    /// An (R, A) grid of independent random states (not visibility-consistent in general).
+    pub fn three_state_grid(range_bins: usize, azimuth_bins: usize) -> impl Strategy<Value = ThreeStateGrid> {
+        proptest::collection::vec(cell_state(), range_bins * azimuth_bins).prop_map(move |v| ThreeStateGrid {
+            cells: Array2::from_shape_vec((range_bins, azimuth_bins), v)
+                .unwrap_or_else(|_| Array2::from_elem((range_bins, azimuth_bins), CellState::Unknown)),
+        })
+    }
+}
+
+/// Small deterministic inputs.
+pub mod fixtures {
+    use crate::cube::RdaCube;
+    use crate::first_return::FirstReturn;
+    use crate::geometry::PolarGeometry;
+
+    /// The kinds of fixture cube.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum FixtureKind {
+        /// Rayleigh noise floor only (σ = 1).
+        NoiseFloor,
+        /// Noise plus a static wall: one strong return per column at a smoothly varying range,
+        /// in the zero-Doppler bin and its neighbours; some columns have no wall (no-hit).
+        Wall,
+        /// Noise plus three point targets at fixed fractions of the grid, one of them moving.
+        PointTargets,
+    }
+
+    /// All fixture kinds, in the order [`check_estimator`](super::check_estimator) feeds them.
+    pub const ALL: [FixtureKind; 3] = [FixtureKind::NoiseFloor, FixtureKind::Wall, FixtureKind::PointTargets];
+
+    /// A tiny seeded generator (SplitMix64), so fixtures need no `rand` dependency.
+    #[derive(Clone, Debug)]
+    pub struct SplitMix64(pub u64);
+
+    impl SplitMix64 {
+        /// Next 64 random bits.
+        pub fn next_u64(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+        /// Uniform in (0, 1].
+        pub fn uniform(&mut self) -> f64 {
+            ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+        }
+        /// Rayleigh-distributed magnitude with scale σ = 1 (|complex Gaussian| of unit σ per part).
+        pub fn rayleigh(&mut self) -> f64 {
+            (-2.0 * self.uniform().ln()).sqrt()
+        }
+    }
+
+    /// The wall fixture's first return on a geometry: per column a range bin following a
+    /// smooth curve between 20 % and 80 % of the range span; every seventh column is no-hit.
+    pub fn wall_first_return(geometry: &PolarGeometry) -> FirstReturn {
+        let (r, a) = geometry.grid_shape();
+        let bins = (0..a)
+            .map(|col| {
+                if col % 7 == 3 {
+                    return r;
+                }
+                let phase = col as f64 / a.max(1) as f64 * std::f64::consts::TAU;
+                let frac = 0.5 + 0.3 * phase.sin();
+                ((frac * r as f64) as usize).min(r - 1)
+            })
+            .collect();
+        FirstReturn::new(bins, r).unwrap_or_else(|_| FirstReturn::all_no_hit(a, r))
+    }
+
+    /// A seeded fixture cube (linear magnitude) for a geometry.
+    pub fn cube(geometry: &PolarGeometry, kind: FixtureKind) -> RdaCube {
+        let (r, d, a) = geometry.cube_shape();
+        let mut cube = RdaCube::zeros(geometry);
+        let seed = match kind {
+            FixtureKind::NoiseFloor => 1,
+            FixtureKind::Wall => 2,
+            FixtureKind::PointTargets => 3,
+        };
+        let mut rng = SplitMix64(seed);
+        for v in cube.as_slice_mut() {
+            *v = rng.rayleigh() as f32;
+        }
+        let mut view = cube.view_mut();
+        let zero_doppler = d / 2;
+        match kind {
+            FixtureKind::NoiseFloor => {}
+            FixtureKind::Wall => {
+                let wall = wall_first_return(geometry);
+                for col in 0..a {
+                    if let Some(t) = wall.get(col) {
+                        for (dd, gain) in [(0isize, 200.0f32), (-1, 60.0), (1, 60.0)] {
+                            let db = (zero_doppler as isize + dd).rem_euclid(d as isize) as usize;
+                            view[[t, db, col]] += gain;
+                        }
+                    }
+                }
+            }
+            FixtureKind::PointTargets => {
+                for (fr, fd, fa, gain) in [(0.25, 0.5, 0.3, 300.0f32), (0.5, 0.75, 0.6, 150.0), (0.8, 0.5, 0.9, 80.0)] {
+                    let (rb, db, ab) = (
+                        ((fr * r as f64) as usize).min(r - 1),
+                        ((fd * d as f64) as usize).min(d - 1),
+                        ((fa * a as f64) as usize).min(a - 1),
+                    );
+                    view[[rb, db, ab]] += gain;
+                }
+            }
+        }
+        cube
+    }
+}
+
+/// What [`check_estimator_with`] checks beyond the always-on checks.
+#[derive(Clone, Debug)]
+pub struct ConformanceOptions {
+    /// The fixtures fed, in order, as one sequence (timestamps 0, 0.1, 0.2 … s; vehicle
+    /// moving forward at 5 m/s along world x).
+    pub fixtures: Vec<fixtures::FixtureKind>,
+    /// Also require the claimed grid to be the hard rendering of the claimed first return
+    /// (true for first-return methods; false by default, because grid-based methods such as a
+    /// log-odds ISM claim a grid of their own).
+    pub require_grid_is_hard_render: bool,
+}
+
+impl Default for ConformanceOptions {
+    fn default() -> Self {
+        ConformanceOptions { fixtures: fixtures::ALL.to_vec(), require_grid_is_hard_render: false }
+    }
+}
+
+/// What a passing conformance run observed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConformanceReport {
+    /// The estimator's name.
+    pub name: String,
+    /// Number of fixture frames estimated (per pass).
+    pub frames: usize,
+    /// Frames whose estimate carried a first-return distribution.
+    pub with_distribution: usize,
+    /// Frames whose estimate carried log-odds.
+    pub with_log_odds: usize,
+    /// Frames whose grid equals the hard rendering of their first return.
+    pub grid_is_hard_render: usize,
+}
+
+/// A failed conformance run: every violated check, each naming the fixture and the field.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConformanceFailure {
+    /// The estimator's name.
+    pub name: String,
+    /// One line per violation.
+    pub failures: Vec<String>,
+}
+
+impl std::fmt::Display for ConformanceFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "estimator `{}` failed {} conformance check(s):", self.name, self.failures.len())?;
+        for line in &self.failures {
+            writeln!(f, "  - {line}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ConformanceFailure {}
+
+/// The conformance suite with default options; see [`check_estimator_with`].
+pub fn check_estimator(
+    estimator: &mut dyn OccupancyEstimator,
+    geometry: &PolarGeometry,
+) -> Result<ConformanceReport, ConformanceFailure> {
+    check_estimator_with(estimator, geometry, &ConformanceOptions::default())
+}
+
+/// Run the conformance suite. It checks:
+///
+/// 1. `name()` is non-empty and `geometry()` is the same grid as `geometry`;
+/// 2. after `reset()`, every fixture frame estimates without error or panic, and each
+///    estimate has a first return of A columns over R bins (every entry in 0..=R), a grid of
+///    shape (R, A), a distribution (if present) of shape A × (R+1) with finite entries in
+///    [0, 1] and rows summing to 1 within 1e-6, and log-odds (if present) of shape (R, A),
+///    all finite;
+/// 3. optionally ([`ConformanceOptions::require_grid_is_hard_render`]) the grid is the hard
+///    rendering of the first return (hence visibility-consistent);
+/// 4. determinism: `reset()` then the same sequence gives identical estimates;
+/// 5. a cube of the wrong shape (one range bin more; half the Doppler bins) is rejected with an
+///    error, not a panic and not an estimate.
+pub fn check_estimator_with(
+    estimator: &mut dyn OccupancyEstimator,
+    geometry: &PolarGeometry,
+    options: &ConformanceOptions,
+) -> Result<ConformanceReport, ConformanceFailure> {
+    let name = estimator.name().to_owned();
+    let mut failures = Vec::new();
+    if name.trim().is_empty() {
+        failures.push("name() is empty".to_owned());
+    }
+    if !estimator.geometry().same_grid(geometry) {
+        failures.push(format!(
+            "geometry() is `{}`, expected `{}`",
+            estimator.geometry().describe(),
+            geometry.describe()
+        ));
+    }
+
+    let mut report = ConformanceReport {
+        name: name.clone(),
+        frames: options.fixtures.len(),
+        with_distribution: 0,
+        with_log_odds: 0,
+        grid_is_hard_render: 0,
+    };
+    let first = run_sequence(estimator, geometry, options, "first pass", &mut failures);
+    for (kind, estimate) in options.fixtures.iter().zip(&first) {
+        let Some(estimate) = estimate else { continue };
+        check_estimate(geometry, *kind, estimate, options, &mut report, &mut failures);
+    }
+    let second = run_sequence(estimator, geometry, options, "after reset()", &mut failures);
+    for ((kind, a), b) in options.fixtures.iter().zip(&first).zip(&second) {
+        if let (Some(a), Some(b)) = (a, b) {
+            if a != b {
+                failures.push(format!("fixture {kind:?}: estimate after reset() differs (not deterministic)"));
+            }
+        }
+    }
+
+    // Wrong shapes: the estimator must refuse them with an error.
+    let spec = geometry.spec();
+    let mut wrong = Vec::new();
+    let mut longer = spec.clone();
+    longer.range_bins += 1;
+    wrong.push(("one range bin more", longer));
+    if spec.doppler_bins > 1 {
+        let mut fewer = spec.clone();
+        fewer.doppler_bins /= 2;
+        wrong.push(("half the Doppler bins", fewer));
+    }
+    for (what, spec) in wrong {
+        let Ok(other) = PolarGeometry::from_spec(spec) else { continue };
+        let cube = RdaCube::zeros(&other);
+        let input = EstimatorInput::new(&cube, 100.0);
+        match catch_unwind(AssertUnwindSafe(|| estimator.estimate(&input))) {
+            Ok(Err(_)) => {}
+            Ok(Ok(_)) => failures.push(format!("cube with {what} {:?} was accepted", cube.dim())),
+            Err(_) => failures.push(format!("cube with {what} {:?} caused a panic", cube.dim())),
+        }
+    }
+    estimator.reset();
+
+    if failures.is_empty() {
+        Ok(report)
+    } else {
+        Err(ConformanceFailure { name, failures })
+    }
+}
+
+fn run_sequence(
+    estimator: &mut dyn OccupancyEstimator,
+    geometry: &PolarGeometry,
+    options: &ConformanceOptions,
+    pass: &str,
+    failures: &mut Vec<String>,
+) -> Vec<Option<Estimate>> {
+    estimator.reset();
+    let mut out = Vec::with_capacity(options.fixtures.len());
+    for (frame, &kind) in options.fixtures.iter().enumerate() {
+        let cube = fixtures::cube(geometry, kind);
+        let t = frame as f64 * 0.1;
+        let pose = Isometry3::translation(5.0 * t, 0.0, 0.0);
+        let input = EstimatorInput::new(&cube, t).with_pose(pose);
+        match catch_unwind(AssertUnwindSafe(|| estimator.estimate(&input))) {
+            Ok(Ok(e)) => out.push(Some(e)),
+            Ok(Err(e)) => {
+                failures.push(format!("{pass}, fixture {kind:?} (frame {frame}): estimate failed: {e}"));
+                out.push(None);
+            }
+            Err(_) => {
+                failures.push(format!("{pass}, fixture {kind:?} (frame {frame}): estimate panicked"));
+                out.push(None);
+            }
+        }
+    }
+    out
+}
+
+fn check_estimate(
+    geometry: &PolarGeometry,
+    kind: fixtures::FixtureKind,
+    estimate: &Estimate,
+    options: &ConformanceOptions,
+    report: &mut ConformanceReport,
+    failures: &mut Vec<String>,
+) {
+    let (r, a) = geometry.grid_shape();
+    let fr: &FirstReturn = &estimate.first_return;
+    if (fr.range_bins(), fr.azimuth_bins()) != (r, a) {
+        failures.push(format!(
+            "fixture {kind:?}: first return has R = {}, A = {}; expected R = {r}, A = {a}",
+            fr.range_bins(),
+            fr.azimuth_bins()
+        ));
+    }
+    if let Some((col, &b)) = fr.bins().iter().enumerate().find(|(_, &b)| b > r) {
+        failures.push(format!("fixture {kind:?}: first return of column {col} is {b} > R = {r}"));
+    }
+    if estimate.grid.dim() != (r, a) {
+        failures.push(format!("fixture {kind:?}: grid is {:?}, expected ({r}, {a})", estimate.grid.dim()));
+    }
+    let is_hard = fr.range_bins() == r && render_hard(fr) == estimate.grid;
+    if is_hard {
+        report.grid_is_hard_render += 1;
+    } else if options.require_grid_is_hard_render {
+        let why = check_visibility_consistent(&estimate.grid).err().unwrap_or_else(|| "structure differs".into());
+        failures.push(format!("fixture {kind:?}: grid is not the hard rendering of the first return ({why})"));
+    }
+    if let Some(dist) = &estimate.distribution {
+        report.with_distribution += 1;
+        if (dist.azimuth_bins(), dist.range_bins()) != (a, r) {
+            failures.push(format!(
+                "fixture {kind:?}: distribution is {} × {}, expected {a} × {}",
+                dist.azimuth_bins(),
+                dist.range_bins() + 1,
+                r + 1
+            ));
+        }
+        for (col, row) in dist.probabilities().outer_iter().enumerate() {
+            if let Some((k, p)) = row.iter().enumerate().find(|(_, p)| !(p.is_finite() && (0.0..=1.0).contains(*p))) {
+                failures.push(format!("fixture {kind:?}: distribution column {col}, bin {k} is {p}"));
+                break;
+            }
+            let sum: f64 = row.sum();
+            if (sum - 1.0).abs() > 1e-6 {
+                failures.push(format!("fixture {kind:?}: distribution column {col} sums to {sum}"));
+                break;
+            }
+        }
+    }
+    if let Some(lo) = &estimate.log_odds {
+        report.with_log_odds += 1;
+        if lo.dim() != (r, a) {
+            failures.push(format!("fixture {kind:?}: log-odds are {:?}, expected ({r}, {a})", lo.dim()));
+        }
+        if let Some(((rr, aa), v)) = lo.indexed_iter().find(|(_, v)| !v.is_finite()) {
+            failures.push(format!("fixture {kind:?}: log-odds at ({rr}, {aa}) is {v}"));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::Result;
+
+    /// A minimal first-return estimator: per column, the nearest range bin whose Doppler maximum
+    /// exceeds a threshold.
+    struct Threshold {
+        geometry: PolarGeometry,
+        threshold: f32,
+        /// Misbehaviours to exercise the suite.
+        panic_on_bad_shape: bool,
+        drift: bool,
+        frames_seen: usize,
+    }
+
+    impl Threshold {
+        fn new(geometry: &PolarGeometry) -> Self {
+            Threshold {
+                geometry: geometry.clone(),
+                threshold: 30.0,
+                panic_on_bad_shape: false,
+                drift: false,
+                frames_seen: 0,
+            }
+        }
+    }
+
+    impl OccupancyEstimator for Threshold {
+        fn name(&self) -> &str {
+            "threshold"
+        }
+        fn geometry(&self) -> &PolarGeometry {
+            &self.geometry
+        }
+        fn estimate(&mut self, input: &EstimatorInput<'_>) -> Result<Estimate> {
+            if self.panic_on_bad_shape {
+                assert_eq!(input.cube.dim(), self.geometry.cube_shape());
+            }
+            input.cube.check_geometry(&self.geometry)?;
+            self.frames_seen += 1;
+            let max = input.cube.doppler_max();
+            let (r, a) = self.geometry.grid_shape();
+            // A "drifting" estimator lowers its threshold with every frame it has ever seen,
+            // even across reset(): not deterministic.
+            let threshold = if self.drift { self.threshold / self.frames_seen as f32 } else { self.threshold };
+            let bins = (0..a).map(|col| (0..r).find(|&row| max[[row, col]] > threshold).unwrap_or(r)).collect();
+            let first_return = FirstReturn::new(bins, r)?;
+            let grid = render_hard(&first_return);
+            Ok(Estimate { first_return, grid, distribution: None, log_odds: None })
+        }
+        fn reset(&mut self) {}
+    }
+
+    #[test]
+    fn a_well_behaved_estimator_passes() {
+        let g = PolarGeometry::compact();
+        let mut est = Threshold::new(&g);
+        let options = ConformanceOptions { require_grid_is_hard_render: true, ..Default::default() };
+        let report = check_estimator_with(&mut est, &g, &options).unwrap();
+        assert_eq!(report.frames, 3);
+        assert_eq!(report.grid_is_hard_render, 3);
+        // The wall fixture is found where it was put, except for columns where noise wins.
+        let cube = fixtures::cube(&g, fixtures::FixtureKind::Wall);
+        let e = est.estimate(&EstimatorInput::new(&cube, 0.0)).unwrap();
+        let wall = fixtures::wall_first_return(&g);
+        let agree = (0..g.azimuth_bins()).filter(|&c| e.first_return.bins()[c] == wall.bins()[c]).count();
+        assert!(agree >= g.azimuth_bins() - 2, "{agree} of {}", g.azimuth_bins());
+    }
+
+    #[test]
+    fn misbehaving_estimators_fail_with_reasons() {
+        let g = PolarGeometry::compact();
+        let mut panicky = Threshold::new(&g);
+        panicky.panic_on_bad_shape = true;
+        let failure = check_estimator(&mut panicky, &g).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("panic")), "{failure}");
+
+        let mut drifting = Threshold::new(&g);
+        drifting.drift = true;
+        let failure = check_estimator(&mut drifting, &g).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("not deterministic")), "{failure}");
+
+        let mut wrong_geometry = Threshold::new(&PolarGeometry::radelft());
+        let failure = check_estimator(&mut wrong_geometry, &g).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.starts_with("geometry()")), "{failure}");
+    }
+
+    #[test]
+    fn visibility_checker_names_the_offending_cell() {
+        let mut grid = ThreeStateGrid::filled(4, 2, CellState::Free);
+        assert!(check_visibility_consistent(&grid).is_ok());
+        grid.cells[[1, 1]] = CellState::Occupied;
+        grid.cells[[2, 1]] = CellState::Occupied;
+        let e = check_visibility_consistent(&grid).unwrap_err();
+        assert!(e.contains("column 1, range bin 2"), "{e}");
+        grid.cells[[2, 1]] = CellState::Unknown;
+        grid.cells[[3, 1]] = CellState::Free;
+        assert!(check_visibility_consistent(&grid).unwrap_err().contains("range bin 3"));
+    }
+}
