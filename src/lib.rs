@@ -24,10 +24,14 @@
 //!   pose) into an [`Estimate`]: a [`FirstReturn`] per column, a [`ThreeStateGrid`] and, where
 //!   the method has them, a [`FirstReturnDistribution`] or log-odds. Estimators are built by
 //!   name from serde configs through an [`EstimatorRegistry`].
-//! * Renderers turn first returns into grids: polar (soft and hard, thesis eqs. 3.29–3.36),
-//!   Cartesian bird's-eye view, ROS `nav_msgs/OccupancyGrid`.
-//! * Metrics (thesis §3.2.4) compare a prediction with the LiDAR-derived target over the
-//!   [`ValidMask`] only.
+//! * A [`GridRenderer`] turns first returns into grids: [`PolarRenderer`] (soft and hard,
+//!   thesis eqs. 3.29–3.36), [`BevRenderer`] (Cartesian bird's-eye view in the radar frame) and
+//!   [`RosExporter`] (ROS `nav_msgs/OccupancyGrid`); see [`render`].
+//! * [`metrics`] (thesis §3.2.4): an [`Evaluator`] compares a prediction with the LiDAR-derived
+//!   target over the [`ValidMask`] only (IoU_free, IoU_unfree, mIoU, first-return MAE);
+//!   [`SequenceMetrics`] and [`MetricsReport`] give sequence means and a comparison table.
+//! * `testkit` (feature `testkit`): proptest strategies, fixtures and `check_estimator`, the
+//!   conformance suite every estimator plugin runs.
 //!
 //! ## Conventions
 //!
