@@ -8,8 +8,7 @@ use radar_ogm::metrics::Evaluator;
 use radar_ogm::render::{render_hard, render_soft, render_soft_into, BevRenderer, BevSpec, PolarRenderer};
 use radar_ogm::testkit::check_visibility_consistent;
 use radar_ogm::testkit::strategies::{
-    any_distribution, any_first_return, first_return, one_hot_distribution, small_shape, softmax_distribution,
-    three_state_grid,
+    any_distribution, any_first_return, first_return, one_hot_distribution, small_shape, three_state_grid,
 };
 use radar_ogm::{CellState, FirstReturn, GridRenderer, PolarGeometry, SoftGrid, ValidMask};
 
@@ -73,15 +72,19 @@ proptest! {
         }
     }
 
-    /// Soft occupancy of the rendered grid is the distribution's range part (eq. 3.31), and the
-    /// unknown probability is non-decreasing with range (eq. 3.32 is a prefix sum).
+    /// Each soft cell is eqs. 3.31–3.33 evaluated directly, and the unknown probability is
+    /// non-decreasing with range (eq. 3.32 is a prefix sum).
     #[test]
-    fn soft_rendering_keeps_the_structure(dist in small_shape().prop_flat_map(|(a, r)| softmax_distribution(a, r))) {
+    fn soft_rendering_matches_the_equations(dist in any_distribution()) {
         let soft = render_soft(&dist);
         for a in 0..dist.azimuth_bins() {
             let column = dist.column(a);
             for r in 0..dist.range_bins() {
                 prop_assert!((soft.occupied[[r, a]] as f64 - column[r]).abs() <= 1e-6);
+                // Eqs. 3.32–3.33 summed directly.
+                let before: f64 = column.iter().take(r).sum();
+                prop_assert!((soft.unknown[[r, a]] as f64 - before).abs() <= 1e-6);
+                prop_assert!((soft.free[[r, a]] as f64 - (1.0 - before - column[r])).abs() <= 1e-6);
                 if r > 0 {
                     prop_assert!(soft.unknown[[r, a]] + 1e-6 >= soft.unknown[[r - 1, a]]);
                 }

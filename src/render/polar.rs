@@ -14,11 +14,9 @@ use crate::renderer::GridRenderer;
 /// `first_return = R > range_bin` for every row, so it is free everywhere (eq. 3.36).
 #[inline]
 pub fn hard_state(range_bin: usize, first_return: usize) -> CellState {
-    match range_bin.cmp(&first_return) {
-        std::cmp::Ordering::Less => CellState::Free,
-        std::cmp::Ordering::Equal => CellState::Occupied,
-        std::cmp::Ordering::Greater => CellState::Unknown,
-    }
+    // Branch-free: (r ≥ t) + (r > t) is 0, 1 or 2 = free, occupied, unknown.
+    const STATES: [CellState; 3] = [CellState::Free, CellState::Occupied, CellState::Unknown];
+    STATES[usize::from(range_bin >= first_return) + usize::from(range_bin > first_return)]
 }
 
 /// Hard rendering (thesis eqs. 3.35–3.36): free before the first return, occupied at it,
@@ -87,30 +85,46 @@ pub fn render_soft_into(distribution: &FirstReturnDistribution, out: &mut SoftGr
     Ok(())
 }
 
+/// Columns rendered together: 16 f32 = one 64-byte cache line of each output row, so every
+/// output line is written whole in one visit instead of once per column.
+const SOFT_BLOCK: usize = 16;
+
 fn fill_soft(distribution: &FirstReturnDistribution, out: &mut SoftGrid) {
     let range_bins = distribution.range_bins();
+    let azimuth_bins = distribution.azimuth_bins();
     let probs = distribution.probabilities();
-    for (azimuth_bin, column) in probs.outer_iter().enumerate() {
-        // Total mass of the row (1 up to rounding; using it keeps free + occ + unknown exact).
-        let total: f64 = column.iter().sum();
-        // One backward pass, far to near: the free suffix sum grows by p_r after row r, the
-        // unknown prefix sum shrinks by p_r before it.
-        let mut suffix = column[range_bins]; // no-hit mass, free at every range
-        let mut prefix_after = total - suffix; // Σ_{k<R} p_k, decremented as r goes down
-        for range_bin in (0..range_bins).rev() {
-            let occupied = column[range_bin];
-            prefix_after -= occupied;
-            // Σ_{k<r} p_k; the running subtraction can undershoot zero by rounding.
-            let unknown = prefix_after.max(0.0);
-            let free = suffix;
-            let sum = free + occupied + unknown;
-            // sum > 0 always: p_nohit + Σ p_k = total > 0 splits into these three parts.
-            let inv = if sum > 0.0 { 1.0 / sum } else { 0.0 };
-            out.free[[range_bin, azimuth_bin]] = (free * inv) as f32;
-            out.occupied[[range_bin, azimuth_bin]] = (occupied * inv) as f32;
-            out.unknown[[range_bin, azimuth_bin]] = (unknown * inv) as f32;
-            suffix += occupied;
+    let mut block_start = 0;
+    while block_start < azimuth_bins {
+        let width = SOFT_BLOCK.min(azimuth_bins - block_start);
+        // Per column of the block, in f64: the free suffix sum (starts as the no-hit mass, free
+        // at every range) and the unknown prefix sum Σ_{k<r} p_k (starts as Σ_{k<R} p_k).
+        let mut suffix = [0.0f64; SOFT_BLOCK];
+        let mut prefix = [0.0f64; SOFT_BLOCK];
+        for j in 0..width {
+            let column = probs.row(block_start + j);
+            suffix[j] = column[range_bins];
+            prefix[j] = column.iter().take(range_bins).sum();
         }
+        // One backward pass, far to near: before row r the prefix loses p_r, after it the
+        // suffix gains p_r.
+        for range_bin in (0..range_bins).rev() {
+            for j in 0..width {
+                let azimuth_bin = block_start + j;
+                let occupied = probs[[azimuth_bin, range_bin]];
+                prefix[j] -= occupied;
+                // The running subtraction can undershoot zero by rounding.
+                let unknown = prefix[j].max(0.0);
+                let free = suffix[j];
+                let sum = free + occupied + unknown;
+                // sum > 0 always for a normalised row; the guard only avoids 0/0.
+                let inv = if sum > 0.0 { 1.0 / sum } else { 0.0 };
+                out.free[[range_bin, azimuth_bin]] = (free * inv) as f32;
+                out.occupied[[range_bin, azimuth_bin]] = (occupied * inv) as f32;
+                out.unknown[[range_bin, azimuth_bin]] = (unknown * inv) as f32;
+                suffix[j] += occupied;
+            }
+        }
+        block_start += width;
     }
 }
 
