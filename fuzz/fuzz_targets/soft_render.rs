@@ -11,7 +11,12 @@
 //! (A·(R+1) of them, missing bytes read as 0) mapped to [−32, 31.75] in steps of 0.25; some
 //! bytes ≥ 0xF8 become huge (±1e30) or NaN logits, which must be rejected with an error.
 //!
-//! Run (nightly): `cd fuzz && cargo fuzz run soft_render`.
+//! Run (nightly): `cd fuzz && cargo fuzz run soft_render`. Without cargo-fuzz installed, the
+//! same build by hand: `RUSTFLAGS="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4
+//! -Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table
+//! -Cllvm-args=-sanitizer-coverage-trace-compares --cfg fuzzing -Cdebug-assertions"
+//! cargo +nightly build --release --target x86_64-unknown-linux-gnu --bin soft_render`, then
+//! `./target/x86_64-unknown-linux-gnu/release/soft_render corpus/soft_render -max_total_time=60`.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
