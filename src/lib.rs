@@ -41,6 +41,7 @@
 pub mod adc;
 pub mod convert;
 pub mod cube;
+pub mod dataset;
 pub mod error;
 pub mod estimator;
 pub mod first_return;

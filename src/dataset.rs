@@ -1,0 +1,599 @@
+//! Dataset scene folders (DESIGN.md §4), written by Rust and read by the Python training.
+//!
+//! One folder per scene:
+//!
+//! | file | content |
+//! |---|---|
+//! | `scene.json` | [`SceneMeta`]: format version, name, geometry, sensor config, frame count, extrinsics, provenance |
+//! | `cubes.npy` | (T, R, D, A) f32 linear magnitude, C order, memory-mappable |
+//! | `timestamps.npy` | (T,) f64 radar timestamps, s |
+//! | `poses.npy` | (T, 7) f64 vehicle pose (world ← vehicle) at the radar timestamps: x, y, z, qx, qy, qz, qw |
+//! | `first_return.npy` | (T, A) int16, R = no-hit (written by the labeller) |
+//! | `valid_mask.npy` | (R, A) uint8 (written by the labeller) |
+//! | `lidar/NNNNNN.npy` | optional: (N, 4) f32 x, y, z, intensity in the LiDAR frame, frame NNNNNN (0-based) |
+//! | `lidar_timestamps.npy` | optional: (T,) f64 sweep time per frame (NaN where a frame has no sweep) |
+//!
+//! `cubes.npy` is streamed frame by frame with a fixed-size header, so a writer never holds
+//! more than one cube.
+
+use std::fs::File;
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use ndarray::{Array1, Array2, Array3};
+use ndarray_npy::{read_npy, write_npy};
+use serde::{Deserialize, Serialize};
+
+use crate::cube::RdaCube;
+use crate::error::{Error, Result};
+use crate::first_return::FirstReturn;
+use crate::geometry::{PolarGeometry, SensorConfig};
+use crate::grid::ValidMask;
+use crate::odometry::OdometryTrack;
+use crate::pointcloud::PointCloud;
+use crate::source::{FrameSource, LidarSweep, RadarData, SensorFrame};
+
+/// Version of the scene-folder format written by this crate.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// A pose as (x, y, z, qx, qy, qz, qw), the row layout of `poses.npy`.
+pub type Pose7 = [f64; 7];
+
+/// Pose → (x, y, z, qx, qy, qz, qw).
+pub fn pose_to_row(p: &Isometry3<f64>) -> Pose7 {
+    let t = p.translation.vector;
+    let q = p.rotation.quaternion().coords; // (i, j, k, w)
+    [t.x, t.y, t.z, q.x, q.y, q.z, q.w]
+}
+
+/// (x, y, z, qx, qy, qz, qw) → pose; the quaternion is normalised, a zero or non-finite one is
+/// an error.
+pub fn row_to_pose(row: &[f64], what: &str) -> Result<Isometry3<f64>> {
+    if row.len() != 7 {
+        return Err(Error::shape(what, "7 values (x, y, z, qx, qy, qz, qw)", row.len()));
+    }
+    if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what: what.into(), location: format!("component {i}"), value: row[i] });
+    }
+    let q = Quaternion::new(row[6], row[3], row[4], row[5]);
+    if q.norm() < 1e-9 {
+        return Err(Error::shape(what, "a non-zero quaternion", "zero quaternion"));
+    }
+    Ok(Isometry3::from_parts(Translation3::new(row[0], row[1], row[2]), UnitQuaternion::from_quaternion(q)))
+}
+
+/// `scene.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneMeta {
+    /// Format version ([`FORMAT_VERSION`]).
+    pub version: u32,
+    /// Scene name.
+    pub name: String,
+    /// The polar grid of the cubes and labels.
+    pub geometry: PolarGeometry,
+    /// The sensor configuration that produced the cubes, if known.
+    pub sensor: Option<SensorConfig>,
+    /// Number of frames T.
+    pub frames: usize,
+    /// Element type of `cubes.npy` (`"f32"`).
+    pub cube_dtype: String,
+    /// Radar extrinsic, vehicle ← radar.
+    pub radar_extrinsic: Pose7,
+    /// LiDAR extrinsic, vehicle ← LiDAR.
+    pub lidar_extrinsic: Pose7,
+    /// Dataset split (`"train"`, `"val"`, `"test"`), if assigned.
+    #[serde(default)]
+    pub split: Option<String>,
+    /// Free-form provenance: generator, preset, seed, command line, …
+    #[serde(default)]
+    pub provenance: serde_json::Value,
+}
+
+impl SceneMeta {
+    /// A new description with identity extrinsics and no provenance.
+    pub fn new(name: impl Into<String>, geometry: PolarGeometry, frames: usize) -> Self {
+        let id = pose_to_row(&Isometry3::identity());
+        SceneMeta {
+            version: FORMAT_VERSION,
+            name: name.into(),
+            geometry,
+            sensor: None,
+            frames,
+            cube_dtype: "f32".into(),
+            radar_extrinsic: id,
+            lidar_extrinsic: id,
+            split: None,
+            provenance: serde_json::Value::Null,
+        }
+    }
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io { path: path.to_path_buf(), source }
+}
+
+fn npy_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Format { path: path.to_path_buf(), reason: e.to_string() }
+}
+
+/// Write an npy array (any element ndarray-npy supports).
+pub fn write_array<A, D>(path: &Path, array: &ndarray::ArrayBase<A, D>) -> Result<()>
+where
+    A: ndarray::Data,
+    A::Elem: ndarray_npy::WritableElement,
+    D: ndarray::Dimension,
+{
+    write_npy(path, array).map_err(|e| npy_err(path, e))
+}
+
+/// Read an npy array of a known element type and dimensionality.
+pub fn read_array<T: ndarray_npy::ReadableElement, D: ndarray::Dimension>(path: &Path) -> Result<ndarray::Array<T, D>> {
+    read_npy(path).map_err(|e| npy_err(path, e))
+}
+
+/// Fixed total size of the streamed `cubes.npy` header (magic + length + dict + padding).
+const CUBE_HEADER_LEN: usize = 128;
+
+fn cube_header(frames: usize, r: usize, d: usize, a: usize) -> Vec<u8> {
+    let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({frames}, {r}, {d}, {a}), }}");
+    let mut h = Vec::with_capacity(CUBE_HEADER_LEN);
+    h.extend_from_slice(b"\x93NUMPY\x01\x00");
+    let text_len = CUBE_HEADER_LEN - 10;
+    h.extend_from_slice(&(text_len as u16).to_le_bytes());
+    h.extend_from_slice(dict.as_bytes());
+    while h.len() < CUBE_HEADER_LEN - 1 {
+        h.push(b' ');
+    }
+    h.push(b'\n');
+    h
+}
+
+/// Parsed header of an npy file: element descriptor, order, shape and where data starts.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NpyHeader {
+    /// numpy `descr` (e.g. `<f4`, `<c8`).
+    pub descr: String,
+    /// Whether the data are Fortran (column-major) ordered.
+    pub fortran_order: bool,
+    /// Array shape.
+    pub shape: Vec<usize>,
+    /// Byte offset of the first element.
+    pub data_offset: u64,
+}
+
+/// Read and parse the header of an npy file (versions 1–3).
+pub fn read_npy_header(path: &Path) -> Result<NpyHeader> {
+    let mut f = File::open(path).map_err(io_err(path))?;
+    let mut pre = [0u8; 10];
+    f.read_exact(&mut pre).map_err(|_| npy_err(path, "too short for an npy header"))?;
+    if &pre[..6] != b"\x93NUMPY" {
+        return Err(npy_err(path, "not an npy file (bad magic)"));
+    }
+    let (len, offset) = match pre[6] {
+        1 => (u16::from_le_bytes([pre[8], pre[9]]) as usize, 10u64),
+        2 | 3 => {
+            let mut ext = [0u8; 2];
+            f.read_exact(&mut ext).map_err(|_| npy_err(path, "truncated npy header"))?;
+            (u32::from_le_bytes([pre[8], pre[9], ext[0], ext[1]]) as usize, 12u64)
+        }
+        v => return Err(npy_err(path, format!("unsupported npy version {v}"))),
+    };
+    let mut text = vec![0u8; len];
+    f.read_exact(&mut text).map_err(|_| npy_err(path, "truncated npy header"))?;
+    let text = String::from_utf8_lossy(&text).to_string();
+    let field = |key: &str| -> Option<String> {
+        let start = text.find(&format!("'{key}'"))? + key.len() + 2;
+        let rest = text[start..].trim_start().strip_prefix(':')?.trim_start();
+        Some(rest.to_string())
+    };
+    let descr = field("descr")
+        .and_then(|s| s.strip_prefix('\'').and_then(|s| s.split('\'').next()).map(str::to_string))
+        .ok_or_else(|| npy_err(path, "npy header has no descr"))?;
+    let fortran_order = field("fortran_order")
+        .map(|s| s.starts_with("True"))
+        .ok_or_else(|| npy_err(path, "npy header has no fortran_order"))?;
+    let shape_text = field("shape")
+        .and_then(|s| s.strip_prefix('(').and_then(|s| s.split(')').next()).map(str::to_string))
+        .ok_or_else(|| npy_err(path, "npy header has no shape"))?;
+    let shape = shape_text
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| s.parse::<usize>().map_err(|_| npy_err(path, format!("bad shape entry `{s}`"))))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(NpyHeader { descr, fortran_order, shape, data_offset: offset + len as u64 })
+}
+
+/// Writes one scene folder frame by frame.
+pub struct SceneWriter {
+    dir: PathBuf,
+    meta: SceneMeta,
+    cubes: BufWriter<File>,
+    timestamps: Vec<f64>,
+    poses: Vec<Pose7>,
+    lidar_times: Vec<f64>,
+    wrote_lidar: bool,
+    bytes: Vec<u8>,
+}
+
+impl SceneWriter {
+    /// Create the folder (and parents) and start `cubes.npy`. `meta.frames` is the expected
+    /// frame count; [`finish`](Self::finish) fixes the header if fewer frames were pushed.
+    pub fn create(dir: impl AsRef<Path>, meta: SceneMeta) -> Result<Self> {
+        let dir = dir.as_ref().to_path_buf();
+        std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+        let path = dir.join("cubes.npy");
+        let mut cubes = BufWriter::new(File::create(&path).map_err(io_err(&path))?);
+        let (r, d, a) = meta.geometry.cube_shape();
+        cubes.write_all(&cube_header(meta.frames, r, d, a)).map_err(io_err(&path))?;
+        Ok(SceneWriter {
+            dir,
+            meta,
+            cubes,
+            timestamps: Vec::new(),
+            poses: Vec::new(),
+            lidar_times: Vec::new(),
+            wrote_lidar: false,
+            bytes: Vec::new(),
+        })
+    }
+
+    /// The scene folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Number of frames pushed so far.
+    pub fn len(&self) -> usize {
+        self.timestamps.len()
+    }
+
+    /// Whether no frame was pushed yet.
+    pub fn is_empty(&self) -> bool {
+        self.timestamps.is_empty()
+    }
+
+    /// Append one frame: its cube, radar timestamp (s) and vehicle pose (world ← vehicle).
+    pub fn push_frame(&mut self, cube: &RdaCube, timestamp: f64, vehicle_pose: &Isometry3<f64>) -> Result<()> {
+        cube.check_geometry(&self.meta.geometry)?;
+        let index = self.timestamps.len();
+        if index >= self.meta.frames {
+            return Err(Error::shape(
+                "scene frames",
+                format!("at most {} (scene.json frames)", self.meta.frames),
+                index + 1,
+            ));
+        }
+        if !timestamp.is_finite() {
+            return Err(Error::NonFinite {
+                what: "frame timestamp".into(),
+                location: format!("frame {index}"),
+                value: timestamp,
+            });
+        }
+        if let Some(&prev) = self.timestamps.last() {
+            if timestamp <= prev {
+                return Err(Error::NonMonotonicTime {
+                    what: "scene frames".into(),
+                    index,
+                    previous: prev,
+                    next: timestamp,
+                });
+            }
+        }
+        self.bytes.clear();
+        self.bytes.reserve(cube.as_slice().len() * 4);
+        for v in cube.as_slice() {
+            self.bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        let path = self.dir.join("cubes.npy");
+        self.cubes.write_all(&self.bytes).map_err(io_err(&path))?;
+        self.timestamps.push(timestamp);
+        self.poses.push(pose_to_row(vehicle_pose));
+        self.lidar_times.push(f64::NAN);
+        Ok(())
+    }
+
+    /// Save the LiDAR sweep of frame `index` (already pushed) as `lidar/NNNNNN.npy`.
+    pub fn push_lidar(&mut self, index: usize, sweep: &LidarSweep) -> Result<()> {
+        if index >= self.timestamps.len() {
+            return Err(Error::shape(
+                "LiDAR frame index",
+                format!("< {} (frames pushed)", self.timestamps.len()),
+                index,
+            ));
+        }
+        let dir = self.dir.join("lidar");
+        std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+        let n = sweep.cloud.len();
+        let flat: Vec<f32> = sweep.cloud.points.iter().flatten().copied().collect();
+        let arr = Array2::from_shape_vec((n, 4), flat).map_err(|e| npy_err(&dir, e))?;
+        write_array(&dir.join(format!("{index:06}.npy")), &arr)?;
+        self.lidar_times[index] = sweep.timestamp;
+        self.wrote_lidar = true;
+        Ok(())
+    }
+
+    /// Flush everything and write `scene.json`, `timestamps.npy`, `poses.npy` (and
+    /// `lidar_timestamps.npy` if sweeps were saved).
+    pub fn finish(mut self) -> Result<SceneMeta> {
+        let path = self.dir.join("cubes.npy");
+        self.cubes.flush().map_err(io_err(&path))?;
+        let frames = self.timestamps.len();
+        if frames != self.meta.frames {
+            let (r, d, a) = self.meta.geometry.cube_shape();
+            let f = self.cubes.get_mut();
+            f.seek(SeekFrom::Start(0)).map_err(io_err(&path))?;
+            f.write_all(&cube_header(frames, r, d, a)).map_err(io_err(&path))?;
+            self.meta.frames = frames;
+        }
+        write_array(&self.dir.join("timestamps.npy"), &Array1::from(self.timestamps.clone()))?;
+        let flat: Vec<f64> = self.poses.iter().flatten().copied().collect();
+        let poses = Array2::from_shape_vec((frames, 7), flat).map_err(|e| npy_err(&self.dir, e))?;
+        write_array(&self.dir.join("poses.npy"), &poses)?;
+        if self.wrote_lidar {
+            write_array(&self.dir.join("lidar_timestamps.npy"), &Array1::from(self.lidar_times.clone()))?;
+        }
+        write_meta(&self.dir, &self.meta)?;
+        Ok(self.meta)
+    }
+}
+
+/// Write `scene.json`.
+pub fn write_meta(dir: &Path, meta: &SceneMeta) -> Result<()> {
+    let path = dir.join("scene.json");
+    let json =
+        serde_json::to_string_pretty(meta).map_err(|source| Error::Json { what: "scene.json".into(), source })?;
+    std::fs::write(&path, json).map_err(io_err(&path))
+}
+
+/// Write `first_return.npy` ((T, A) int16) and `valid_mask.npy` ((R, A) uint8).
+pub fn write_labels(dir: &Path, first_returns: &[FirstReturn], mask: &ValidMask) -> Result<()> {
+    let a = first_returns.first().map(|f| f.azimuth_bins()).unwrap_or(mask.dim().1);
+    let mut arr = Array2::<i16>::zeros((first_returns.len(), a));
+    for (t, fr) in first_returns.iter().enumerate() {
+        if fr.azimuth_bins() != a {
+            return Err(Error::shape(format!("first return of frame {t}"), a, fr.azimuth_bins()));
+        }
+        arr.row_mut(t).assign(&Array1::from(fr.to_i16()));
+    }
+    write_array(&dir.join("first_return.npy"), &arr)?;
+    write_array(&dir.join("valid_mask.npy"), &mask.to_u8())
+}
+
+/// Reads a scene folder; also a [`FrameSource`] over its frames (cubes plus saved LiDAR).
+pub struct SceneReader {
+    dir: PathBuf,
+    meta: SceneMeta,
+    timestamps: Vec<f64>,
+    odometry: OdometryTrack,
+    cube_offset: u64,
+    lidar_times: Option<Vec<f64>>,
+    cursor: usize,
+}
+
+impl SceneReader {
+    /// Open a scene folder, checking `scene.json`, `cubes.npy`'s header, `timestamps.npy` and
+    /// `poses.npy` against each other.
+    pub fn open(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref().to_path_buf();
+        let meta_path = dir.join("scene.json");
+        let text = std::fs::read_to_string(&meta_path).map_err(io_err(&meta_path))?;
+        let meta: SceneMeta = serde_json::from_str(&text)
+            .map_err(|source| Error::Json { what: meta_path.display().to_string(), source })?;
+        let cubes = dir.join("cubes.npy");
+        let header = read_npy_header(&cubes)?;
+        let (r, d, a) = meta.geometry.cube_shape();
+        if header.descr != "<f4" || header.fortran_order || header.shape != vec![meta.frames, r, d, a] {
+            return Err(npy_err(
+                &cubes,
+                format!(
+                    "expected C-order <f4 of shape ({}, {r}, {d}, {a}), found {} {:?} (fortran_order {})",
+                    meta.frames, header.descr, header.shape, header.fortran_order
+                ),
+            ));
+        }
+        let ts_path = dir.join("timestamps.npy");
+        let timestamps: Array1<f64> = read_array(&ts_path)?;
+        if timestamps.len() != meta.frames {
+            return Err(npy_err(&ts_path, format!("{} timestamps for {} frames", timestamps.len(), meta.frames)));
+        }
+        let poses_path = dir.join("poses.npy");
+        let poses: Array2<f64> = read_array(&poses_path)?;
+        if poses.dim() != (meta.frames, 7) {
+            return Err(npy_err(&poses_path, format!("shape {:?}, expected ({}, 7)", poses.dim(), meta.frames)));
+        }
+        let poses = poses
+            .outer_iter()
+            .enumerate()
+            .map(|(t, row)| row_to_pose(row.as_slice().unwrap_or(&[]), &format!("{} row {t}", poses_path.display())))
+            .collect::<Result<Vec<_>>>()?;
+        let timestamps = timestamps.to_vec();
+        let odometry = OdometryTrack::new(timestamps.clone(), poses)?;
+        let lt_path = dir.join("lidar_timestamps.npy");
+        let lidar_times =
+            if lt_path.exists() { Some(read_array::<f64, ndarray::Ix1>(&lt_path)?.to_vec()) } else { None };
+        Ok(SceneReader { dir, meta, timestamps, odometry, cube_offset: header.data_offset, lidar_times, cursor: 0 })
+    }
+
+    /// The scene description.
+    pub fn meta(&self) -> &SceneMeta {
+        &self.meta
+    }
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+    /// Number of frames T.
+    pub fn len(&self) -> usize {
+        self.meta.frames
+    }
+    /// Whether the scene has no frames.
+    pub fn is_empty(&self) -> bool {
+        self.meta.frames == 0
+    }
+    /// Radar timestamps, s.
+    pub fn timestamps(&self) -> &[f64] {
+        &self.timestamps
+    }
+    /// Vehicle poses at the radar timestamps.
+    pub fn poses(&self) -> &[Isometry3<f64>] {
+        self.odometry.poses()
+    }
+
+    /// Read the cube of frame `t` (seek + read, no full-file load).
+    pub fn cube(&self, t: usize) -> Result<RdaCube> {
+        if t >= self.meta.frames {
+            return Err(Error::shape("scene frame index", format!("< {}", self.meta.frames), t));
+        }
+        let shape = self.meta.geometry.cube_shape();
+        let n = shape.0 * shape.1 * shape.2;
+        let path = self.dir.join("cubes.npy");
+        let mut f = File::open(&path).map_err(io_err(&path))?;
+        f.seek(SeekFrom::Start(self.cube_offset + (t * n * 4) as u64)).map_err(io_err(&path))?;
+        let mut bytes = vec![0u8; n * 4];
+        f.read_exact(&mut bytes).map_err(|_| npy_err(&path, format!("truncated: frame {t} is incomplete")))?;
+        let data: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let arr = Array3::from_shape_vec(shape, data).map_err(|e| npy_err(&path, e))?;
+        RdaCube::from_array(arr, &self.meta.geometry).map_err(|e| npy_err(&path, format!("frame {t}: {e}")))
+    }
+
+    /// The saved LiDAR sweep of frame `t`, if any.
+    pub fn lidar(&self, t: usize) -> Result<Option<LidarSweep>> {
+        let path = self.dir.join("lidar").join(format!("{t:06}.npy"));
+        if !path.exists() {
+            return Ok(None);
+        }
+        let arr: Array2<f32> = read_array(&path)?;
+        if arr.dim().1 != 4 && arr.dim().1 != 3 {
+            return Err(npy_err(&path, format!("expected (N, 4) or (N, 3), found {:?}", arr.dim())));
+        }
+        let points: Vec<[f32; 4]> =
+            arr.outer_iter().map(|p| [p[0], p[1], p[2], if p.len() == 4 { p[3] } else { 0.0 }]).collect();
+        let cloud = PointCloud::new(points).map_err(|e| npy_err(&path, e))?;
+        let timestamp = self.lidar_times.as_ref().and_then(|v| v.get(t).copied()).filter(|v| v.is_finite());
+        Ok(Some(LidarSweep { timestamp: timestamp.unwrap_or(self.timestamps[t]), cloud }))
+    }
+
+    /// `first_return.npy` as per-frame first returns.
+    pub fn first_returns(&self) -> Result<Vec<FirstReturn>> {
+        let path = self.dir.join("first_return.npy");
+        let arr: Array2<i16> = read_array(&path)?;
+        let (r, a) = self.meta.geometry.grid_shape();
+        if arr.dim() != (self.meta.frames, a) {
+            return Err(npy_err(&path, format!("shape {:?}, expected ({}, {a})", arr.dim(), self.meta.frames)));
+        }
+        arr.outer_iter()
+            .enumerate()
+            .map(|(t, row)| {
+                FirstReturn::from_i16(&row.to_vec(), r).map_err(|e| npy_err(&path, format!("frame {t}: {e}")))
+            })
+            .collect()
+    }
+
+    /// `valid_mask.npy`.
+    pub fn valid_mask(&self) -> Result<ValidMask> {
+        let path = self.dir.join("valid_mask.npy");
+        let arr: Array2<u8> = read_array(&path)?;
+        let m = ValidMask::from_u8(&arr).map_err(|e| npy_err(&path, e))?;
+        m.check_dim(&path.display().to_string(), self.meta.geometry.grid_shape())?;
+        Ok(m)
+    }
+
+    /// Radar extrinsic (vehicle ← radar).
+    pub fn radar_extrinsic_pose(&self) -> Result<Isometry3<f64>> {
+        row_to_pose(&self.meta.radar_extrinsic, "scene.json radar_extrinsic")
+    }
+    /// LiDAR extrinsic (vehicle ← LiDAR).
+    pub fn lidar_extrinsic_pose(&self) -> Result<Isometry3<f64>> {
+        row_to_pose(&self.meta.lidar_extrinsic, "scene.json lidar_extrinsic")
+    }
+}
+
+impl FrameSource for SceneReader {
+    fn name(&self) -> &str {
+        &self.meta.name
+    }
+    fn geometry(&self) -> &PolarGeometry {
+        &self.meta.geometry
+    }
+    fn next_frame(&mut self) -> Result<Option<SensorFrame>> {
+        if self.cursor >= self.meta.frames {
+            return Ok(None);
+        }
+        let t = self.cursor;
+        let frame = SensorFrame {
+            index: t,
+            timestamp: self.timestamps[t],
+            radar: RadarData::Cube(self.cube(t)?),
+            lidar: self.lidar(t)?,
+        };
+        self.cursor += 1;
+        Ok(Some(frame))
+    }
+    fn odometry(&self) -> &OdometryTrack {
+        &self.odometry
+    }
+    fn radar_extrinsic(&self) -> Isometry3<f64> {
+        self.radar_extrinsic_pose().unwrap_or_else(|_| Isometry3::identity())
+    }
+    fn lidar_extrinsic(&self) -> Isometry3<f64> {
+        self.lidar_extrinsic_pose().unwrap_or_else(|_| Isometry3::identity())
+    }
+    fn len_hint(&self) -> Option<usize> {
+        Some(self.meta.frames)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn round_trip_scene_folder() {
+        let dir = std::env::temp_dir().join(format!("radar-ogm-dataset-{}", std::process::id()));
+        let g = PolarGeometry::compact();
+        let mut meta = SceneMeta::new("unit", g.clone(), 3);
+        meta.radar_extrinsic = pose_to_row(&Isometry3::translation(3.5, 0.0, 0.6));
+        let mut w = SceneWriter::create(&dir, meta).unwrap();
+        for t in 0..2 {
+            let mut c = RdaCube::zeros(&g);
+            c.view_mut()[[t, 1, 2]] = 5.0 + t as f32;
+            let pose = Isometry3::new(Vector3::new(t as f64, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.1 * t as f64));
+            w.push_frame(&c, 0.1 * t as f64, &pose).unwrap();
+        }
+        w.push_lidar(1, &LidarSweep { timestamp: 0.12, cloud: PointCloud::new(vec![[1.0, 2.0, 3.0, 0.5]]).unwrap() })
+            .unwrap();
+        assert!(w.push_frame(&RdaCube::zeros(&g), 0.05, &Isometry3::identity()).is_err());
+        let meta = w.finish().unwrap();
+        assert_eq!(meta.frames, 2, "header fixed to the frames actually written");
+        let fr = vec![FirstReturn::new(vec![5; 64], 128).unwrap(), FirstReturn::all_no_hit(64, 128)];
+        write_labels(&dir, &fr, &ValidMask::from_geometry(&g)).unwrap();
+
+        let mut r = SceneReader::open(&dir).unwrap();
+        assert_eq!(r.len(), 2);
+        assert_eq!(r.cube(1).unwrap().view()[[1, 1, 2]], 6.0);
+        assert!(r.cube(2).is_err());
+        assert_eq!(r.first_returns().unwrap(), fr);
+        assert_eq!(r.valid_mask().unwrap(), ValidMask::from_geometry(&g));
+        assert!((r.radar_extrinsic().translation.x - 3.5).abs() < 1e-12);
+        let f0 = r.next_frame().unwrap().unwrap();
+        assert!(f0.lidar.is_none());
+        let f1 = r.next_frame().unwrap().unwrap();
+        let sweep = f1.lidar.unwrap();
+        assert_eq!(sweep.timestamp, 0.12);
+        assert_eq!(sweep.cloud.points[0], [1.0, 2.0, 3.0, 0.5]);
+        assert!(r.next_frame().unwrap().is_none());
+        assert!((r.poses()[1].rotation.angle() - 0.1).abs() < 1e-12);
+        let h = read_npy_header(&dir.join("cubes.npy")).unwrap();
+        assert_eq!(h.shape, vec![2, 128, 32, 64]);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn bad_folder_is_a_typed_error() {
+        assert!(matches!(SceneReader::open("/nonexistent/scene"), Err(Error::Io { .. })));
+    }
+}
