@@ -38,6 +38,7 @@
 //! index of a column is R. See `DESIGN.md` for the full contract.
 #![deny(missing_docs)]
 
+pub mod accumulate;
 pub mod adc;
 pub mod convert;
 pub mod cube;
@@ -52,6 +53,7 @@ pub mod odometry;
 pub mod pointcloud;
 pub mod render;
 pub mod source;
+pub mod warp;
 
 pub use adc::AdcFrame;
 pub use cube::RdaCube;
