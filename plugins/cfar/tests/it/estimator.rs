@@ -1,0 +1,132 @@
+//! The `cfar-ism` estimator: multi-frame accumulation on a synthetic scene, odometry errors,
+//! history resets, registry.
+
+use nalgebra::{Isometry3, Vector3};
+use radar_ogm::{EstimatorInput, EstimatorRegistry, OccupancyEstimator, PolarGeometry, RdaCube};
+use radar_ogm_cfar::{CfarIsm, CfarIsmParams};
+
+use crate::scene::{first_return_mae, render_truth, score, Frame, Scene};
+
+fn frames() -> (Scene, Vec<Frame>) {
+    let scene = Scene::corridor(PolarGeometry::compact(), 20.0);
+    let frames = scene.drive(30, 6.0, 21);
+    (scene, frames)
+}
+
+/// Run an estimator over frames with the given (reported) radar poses; return the last estimate.
+fn run(est: &mut CfarIsm, frames: &[Frame], poses: &[Isometry3<f64>]) -> radar_ogm::Estimate {
+    let mut last = None;
+    for (f, p) in frames.iter().zip(poses) {
+        last = Some(est.estimate(&EstimatorInput::new(&f.cube, f.timestamp).with_pose(*p)).unwrap());
+    }
+    last.unwrap()
+}
+
+#[test]
+fn multi_frame_is_sharper_than_one_frame_and_wrong_odometry_hurts() {
+    let (scene, frames) = frames();
+    let g = &scene.geometry;
+    let last = frames.last().unwrap();
+    let truth = render_truth(&last.truth);
+    let true_poses: Vec<_> = frames.iter().map(|f| f.pose).collect();
+
+    let mut single = CfarIsm::new(CfarIsmParams { frames: 1, ..CfarIsmParams::default() }, g).unwrap();
+    let one = run(&mut single, &frames, &true_poses);
+    let mut multi = CfarIsm::new(CfarIsmParams::default(), g).unwrap();
+    let many = run(&mut multi, &frames, &true_poses);
+    assert_eq!(multi.frames_stored(), 25);
+    // Wrong odometry: a lateral drift of 0.25 m and a yaw drift of 1° per frame.
+    let wrong_poses: Vec<_> = frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            f.pose
+                * Isometry3::new(
+                    Vector3::new(0.0, 0.25 * i as f64, 0.0),
+                    Vector3::new(0.0, 0.0, (i as f64).to_radians()),
+                )
+        })
+        .collect();
+    let mut drifting = CfarIsm::new(CfarIsmParams::default(), g).unwrap();
+    let bad = run(&mut drifting, &frames, &wrong_poses);
+
+    let (c1, u1) = score(&one.grid, &truth, g);
+    let (cm, um) = score(&many.grid, &truth, g);
+    let (cb, ub) = score(&bad.grid, &truth, g);
+    let (m1, mm, mb) = (
+        first_return_mae(&one.first_return, &last.truth, g),
+        first_return_mae(&many.first_return, &last.truth, g),
+        first_return_mae(&bad.first_return, &last.truth, g),
+    );
+    eprintln!("single: correct {c1} unknown {u1} MAE {m1:.2} bins");
+    eprintln!("multi:  correct {cm} unknown {um} MAE {mm:.2} bins");
+    eprintln!("drift:  correct {cb} unknown {ub} MAE {mb:.2} bins");
+    assert!(cm > c1, "multi-frame must get more cells right ({cm} vs {c1})");
+    assert!(um < u1, "multi-frame must leave fewer cells unknown ({um} vs {u1})");
+    assert!(mm < m1, "multi-frame first returns must be closer ({mm} vs {m1})");
+    assert!(cb < cm, "wrong odometry must get fewer cells right ({cb} vs {cm})");
+    assert!(mb > mm, "wrong odometry must move first returns away ({mb} vs {mm})");
+    let lo = many.log_odds.as_ref().unwrap();
+    let b = CfarIsmParams::default().bounds;
+    assert!(lo.iter().all(|&v| v >= b.min && v <= b.max));
+}
+
+#[test]
+fn history_resets_on_gap_backwards_time_missing_pose_and_reset() {
+    let (scene, frames) = frames();
+    let g = &scene.geometry;
+    let mut est = CfarIsm::new(CfarIsmParams::default(), g).unwrap();
+    fn input(f: &Frame, t: f64) -> EstimatorInput<'_> {
+        EstimatorInput::new(&f.cube, t).with_pose(f.pose)
+    }
+    for f in &frames[..3] {
+        est.estimate(&input(f, f.timestamp)).unwrap();
+    }
+    assert_eq!(est.frames_stored(), 3);
+    // A 0.6 s gap (> 0.5 s default).
+    est.estimate(&input(&frames[3], 0.2 + 0.6)).unwrap();
+    assert_eq!(est.frames_stored(), 1);
+    est.estimate(&input(&frames[4], 0.9)).unwrap();
+    assert_eq!(est.frames_stored(), 2);
+    // Time going backwards.
+    est.estimate(&input(&frames[5], 0.85)).unwrap();
+    assert_eq!(est.frames_stored(), 1);
+    est.estimate(&input(&frames[6], 0.95)).unwrap();
+    assert_eq!(est.frames_stored(), 2);
+    // A missing pose: estimated alone; the next posed frame does not combine with it.
+    est.estimate(&EstimatorInput::new(&frames[7].cube, 1.05)).unwrap();
+    assert_eq!(est.frames_stored(), 1);
+    est.estimate(&input(&frames[8], 1.15)).unwrap();
+    assert_eq!(est.frames_stored(), 1);
+    est.estimate(&input(&frames[9], 1.25)).unwrap();
+    assert_eq!(est.frames_stored(), 2);
+    est.reset();
+    assert_eq!(est.frames_stored(), 0);
+    // Bad input is a typed error, not a panic.
+    let other = RdaCube::zeros(&PolarGeometry::radelft());
+    assert!(est.estimate(&EstimatorInput::new(&other, 2.0)).is_err());
+    assert!(est.estimate(&EstimatorInput::new(&frames[0].cube, f64::NAN)).is_err());
+}
+
+#[test]
+fn registry_builds_cfar_ism_from_json() {
+    let mut reg = EstimatorRegistry::new();
+    radar_ogm_cfar::register(&mut reg);
+    assert!(reg.names().contains(&"cfar-ism".to_string()));
+    let g = PolarGeometry::compact();
+    let mut est =
+        reg.build_from_json(r#"{"kind": "cfar-ism", "params": {"frames": 5, "no_hit": "free"}}"#, &g).unwrap();
+    assert_eq!(est.name(), "cfar-ism");
+    let cube = RdaCube::zeros(&g);
+    let e = est.estimate(&EstimatorInput::new(&cube, 0.0)).unwrap();
+    // An all-zero cube has no detections: every column no-hit, rendered free as configured.
+    assert!(e.first_return.bins().iter().all(|&b| b == g.range_bins()));
+    assert!(e.grid.cells.iter().all(|&s| s == radar_ogm::CellState::Free));
+    assert!(reg.build_from_json(r#"{"kind": "cfar-ism", "params": null}"#, &g).is_ok());
+    assert!(reg.build_from_json(r#"{"kind": "cfar-ism", "params": {"framez": 5}}"#, &g).is_err());
+    assert!(reg.build_from_json(r#"{"kind": "cfar-ism", "params": {"frames": 0}}"#, &g).is_err());
+    assert!(reg.build_from_json(r#"{"kind": "cfar-ism", "params": {"cfar2d": {"rank": 0}}}"#, &g).is_err());
+    let round: CfarIsmParams =
+        serde_json::from_str(&serde_json::to_string(&CfarIsmParams::default()).unwrap()).unwrap();
+    assert_eq!(round, CfarIsmParams::default());
+}

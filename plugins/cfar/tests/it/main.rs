@@ -1,0 +1,6 @@
+//! Integration tests of `radar-ogm-cfar`: one binary, a module per topic.
+
+mod estimator;
+mod ism;
+mod oscfar;
+mod scene;
