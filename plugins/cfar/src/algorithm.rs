@@ -144,7 +144,7 @@ impl CfarIsm {
                 self.drop_history(format_args!("gap of {:.3} s exceeds max_gap_s = {max_gap} s", t - previous));
             }
         }
-        self.detector.first_hits_into(input.cube, &mut self.first_hits)?;
+        self.detector.first_hits_into(input.cube.view(), &mut self.first_hits)?;
         self.ism.evidence_into(&self.first_hits, self.evidence.view_mut())?;
         self.accumulator.push(self.evidence.view(), &pose, t)?;
         self.accumulator.accumulate_into(self.accumulated.view_mut())?;

@@ -37,8 +37,7 @@
 //! copy per [`EdgeMode`]: symmetric (the devkit's 2-D stage) or circular (the default along
 //! Doppler, a periodic axis). The padding may not exceed the data size (one reflection or wrap).
 
-use ndarray::{Array2, ArrayView2, ArrayViewMut2};
-use radar_ogm::RdaCube;
+use ndarray::{Array2, ArrayView2, ArrayView3, ArrayViewMut2};
 use rayon::prelude::*;
 
 use crate::error::CfarIsmError;
@@ -397,16 +396,27 @@ pub fn detect_1d_reference(params: &OsCfar1dParams, profile: &[f32]) -> Result<V
     Ok(out)
 }
 
-/// Integrate a cube over Doppler into a (R, A) power map (caller-owned; reshaped if needed).
-pub fn doppler_integrate_into(cube: &RdaCube, integration: DopplerIntegration, out: &mut Array2<f32>) {
+/// Integrate an (R, D, A) magnitude cube over Doppler into a (R, A) power map (caller-owned;
+/// reshaped if needed). Errors unless the cube is in standard (row-major) layout.
+pub fn doppler_integrate_into(
+    cube: ArrayView3<'_, f32>,
+    integration: DopplerIntegration,
+    out: &mut Array2<f32>,
+) -> Result<(), CfarIsmError> {
     let (r, d, a) = cube.dim();
-    if out.dim() != (r, a) {
+    if r == 0 || d == 0 || a == 0 {
+        return Err(CfarIsmError::InputTooSmall {
+            what: "(R, D, A) cube".into(),
+            reason: format!("every axis must be non-empty, got {:?}", (r, d, a)),
+        });
+    }
+    if out.dim() != (r, a) || !out.is_standard_layout() {
         *out = Array2::zeros((r, a));
     }
-    let data = cube.as_slice();
-    let Some(dst) = out.as_slice_mut() else {
-        return;
-    };
+    let data = standard_slice(&cube)?;
+    let dst = out
+        .as_slice_mut()
+        .ok_or_else(|| radar_ogm::Error::shape("power map buffer", "a standard-layout array", "a strided view"))?;
     dst.par_chunks_mut(a).enumerate().for_each(|(range_bin, row)| {
         row.fill(0.0);
         let plane = &data[range_bin * d * a..(range_bin + 1) * d * a];
@@ -424,9 +434,17 @@ pub fn doppler_integrate_into(cube: &RdaCube, integration: DopplerIntegration, o
             }
         }
     });
+    Ok(())
 }
 
-/// The two-stage detector on an (R, D, A) magnitude cube: 2-D OS-CFAR on the Doppler-integrated
+fn standard_slice<'a>(cube: &'a ArrayView3<'_, f32>) -> Result<&'a [f32], CfarIsmError> {
+    cube.as_slice().ok_or_else(|| {
+        radar_ogm::Error::shape("(R, D, A) cube", "a standard-layout (row-major) array", "a strided view").into()
+    })
+}
+
+/// The two-stage detector on an (R, D, A) magnitude cube (an [`RdaCube`](radar_ogm::RdaCube)'s
+/// `view()`, or any standard-layout array of that axis order): 2-D OS-CFAR on the Doppler-integrated
 /// power map gives candidate (range, azimuth) cells; a candidate is confirmed when the 1-D
 /// OS-CFAR along its Doppler power spectrum |X(r, ·, a)|² detects at least one bin.
 #[derive(Clone, Debug)]
@@ -470,10 +488,10 @@ impl TwoStageDetector {
         self.power.view()
     }
 
-    fn first_stage(&mut self, cube: &RdaCube) -> Result<(), CfarIsmError> {
+    fn first_stage(&mut self, cube: ArrayView3<'_, f32>) -> Result<(), CfarIsmError> {
         let (r, d, a) = cube.dim();
         self.doppler.check_len(d)?;
-        doppler_integrate_into(cube, self.integration, &mut self.power);
+        doppler_integrate_into(cube, self.integration, &mut self.power)?;
         if self.candidates.dim() != (r, a) {
             self.candidates = Array2::from_elem((r, a), false);
         }
@@ -484,13 +502,13 @@ impl TwoStageDetector {
     /// Per azimuth column, the nearest confirmed detection's range bin, or R if none, into a
     /// caller-owned slice of length A. The Doppler stage runs on candidates in range order and
     /// stops at the first confirmed one per column (cells behind it cannot change the result).
-    pub fn first_hits_into(&mut self, cube: &RdaCube, first_hits: &mut [usize]) -> Result<(), CfarIsmError> {
+    pub fn first_hits_into(&mut self, cube: ArrayView3<'_, f32>, first_hits: &mut [usize]) -> Result<(), CfarIsmError> {
         let (r, d, a) = cube.dim();
         if first_hits.len() != a {
             return Err(radar_ogm::Error::shape("first-hit buffer", a, first_hits.len()).into());
         }
         self.first_stage(cube)?;
-        let data = cube.as_slice();
+        let data = standard_slice(&cube)?;
         let candidates = &self.candidates;
         let doppler = &self.doppler;
         first_hits.par_iter_mut().enumerate().for_each(|(col, hit)| {
@@ -512,7 +530,7 @@ impl TwoStageDetector {
     /// The confirmed detection mask D_t(r, θ) (R, A) into a caller-owned mask.
     pub fn detect_mask_into(
         &mut self,
-        cube: &RdaCube,
+        cube: ArrayView3<'_, f32>,
         mut out: ArrayViewMut2<'_, bool>,
     ) -> Result<usize, CfarIsmError> {
         let (r, d, a) = cube.dim();
@@ -522,7 +540,7 @@ impl TwoStageDetector {
             );
         }
         self.first_stage(cube)?;
-        let data = cube.as_slice();
+        let data = standard_slice(&cube)?;
         let mut count = 0;
         for ((row, col), m) in out.indexed_iter_mut() {
             *m = self.candidates[[row, col]]
@@ -537,10 +555,10 @@ impl TwoStageDetector {
 
     /// Every (range, Doppler, azimuth) detection: one triple per detected Doppler bin of each
     /// candidate cell (so one cell can give several), in (range, azimuth, Doppler) order.
-    pub fn detections(&mut self, cube: &RdaCube) -> Result<Vec<[usize; 3]>, CfarIsmError> {
+    pub fn detections(&mut self, cube: ArrayView3<'_, f32>) -> Result<Vec<[usize; 3]>, CfarIsmError> {
         let (r, d, a) = cube.dim();
         self.first_stage(cube)?;
-        let data = cube.as_slice();
+        let data = standard_slice(&cube)?;
         let mut found = Vec::new();
         for row in 0..r {
             for col in 0..a {

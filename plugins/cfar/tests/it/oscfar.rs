@@ -61,8 +61,10 @@ fn measured_pfa_2d(pfa: f64, maps: usize, seed: u64) -> f64 {
 #[test]
 fn false_alarm_rate_2d_matches_design() {
     let m = measured_pfa_2d(1e-2, 1, 1);
+    eprintln!("2-D P_FA 1e-2: measured {m:.3e} over 78400 interior cells");
     assert!((m / 1e-2 - 1.0).abs() < 0.2, "P_FA 1e-2: measured {m}");
     let m = measured_pfa_2d(1e-3, 5, 2);
+    eprintln!("2-D P_FA 1e-3: measured {m:.3e} over 392000 interior cells");
     assert!((m / 1e-3 - 1.0).abs() < 0.2, "P_FA 1e-3: measured {m}");
 }
 
@@ -79,6 +81,7 @@ fn false_alarm_rate_1d_matches_design() {
             cells += 128;
         }
         let m = alarms as f64 / cells as f64;
+        eprintln!("1-D P_FA {pfa:e}: measured {m:.3e} over {cells} bins");
         assert!((m / pfa - 1.0).abs() < 0.2, "1-D P_FA {pfa}: measured {m}");
     }
 }
@@ -249,4 +252,43 @@ fn rejects_bad_input() {
     // Circular window of 17 cells does not fit 16 bins.
     assert!(det1.detect_into(&[1.0; 16], &mut out).is_err());
     assert!(det1.detect_into(&[-1.0; 16], &mut out).is_err());
+}
+
+/// Two stages on a cube: a Doppler-peaked target is confirmed at its (range, Doppler, azimuth);
+/// a cell that is strong in the Doppler-summed map but flat along Doppler is a 2-D candidate
+/// that the Doppler stage rejects.
+#[test]
+fn two_stage_confirms_doppler_peaks_and_rejects_flat_spectra() {
+    use radar_ogm_cfar::{DopplerIntegration, TwoStageDetector};
+    let (nr, nd, na) = (128, 32, 64);
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let mut power = ndarray::Array3::from_shape_simple_fn((nr, nd, na), || {
+        let v: f64 = Exp1.sample(&mut rng);
+        v as f32
+    });
+    power[[40, 5, 20]] += 1e4;
+    for d in 0..nd {
+        power[[80, d, 30]] += 100.0;
+    }
+    let cube = power.mapv(f32::sqrt);
+    let mut det =
+        TwoStageDetector::new(OsCfar2dParams::default(), OsCfar1dParams::default(), DopplerIntegration::PowerSum)
+            .unwrap();
+    let found = det.detections(cube.view()).unwrap();
+    assert!(found.contains(&[40, 5, 20]), "{found:?}");
+    assert!(det.candidates()[[80, 30]], "the flat cell is a 2-D candidate");
+    assert!(!found.iter().any(|t| t[0] == 80 && t[2] == 30), "flat spectrum must be rejected: {found:?}");
+    let mut mask = Array2::from_elem((nr, na), false);
+    det.detect_mask_into(cube.view(), mask.view_mut()).unwrap();
+    assert!(mask[[40, 20]] && !mask[[80, 30]]);
+    let mut hits = vec![0; na];
+    det.first_hits_into(cube.view(), &mut hits).unwrap();
+    let nearest = (0..nr).find(|&r| mask[[r, 20]]).unwrap();
+    assert_eq!(hits[20], nearest);
+    assert_eq!(hits[30], (0..nr).find(|&r| mask[[r, 30]]).unwrap_or(nr));
+    // Every confirmed mask cell has a detection triple and vice versa.
+    for (r, a) in mask.indexed_iter().filter(|(_, &m)| m).map(|(i, _)| i) {
+        assert!(found.iter().any(|t| t[0] == r && t[2] == a));
+    }
+    assert!(found.iter().all(|t| mask[[t[0], t[2]]]));
 }
