@@ -1,2 +1,110 @@
-//! placeholder, replaced below
-fn main() {}
+//! Criterion benchmarks on the RaDelft geometry (R 500, D 128, A 240).
+//!
+//! * `oscfar2d_radelft` — the 2-D OS-CFAR alone (devkit parameters) on a 500 × 240 exponential
+//!   noise map with planted targets. The NumPy comparison is `scripts/cfar_numpy_bench.py`,
+//!   which times a sliding-window NumPy implementation and this detector (through
+//!   `radar-ogm detect --power-map … --repeat N`) in one script and prints the ratio.
+//! * `oscfar2d_reference_radelft_rows` — the sort-per-cell reference on a 40-row strip, for scale.
+//! * `warp_radelft` — one polar warp of a 500 × 240 grid.
+//! * `accumulate25_radelft` — warping and summing 25 stored frames.
+//! * `frame_step_radelft` — the whole per-frame `CfarIsm::estimate` with a full 25-frame history:
+//!   Doppler integration, both CFAR stages, ISM, accumulation, thresholding, first return.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use nalgebra::Isometry3;
+use ndarray::{Array2, Array3};
+use radar_ogm::accumulate::{LogOddsAccumulator, LogOddsBounds};
+use radar_ogm::warp::PolarWarper;
+use radar_ogm::{EstimatorInput, OccupancyEstimator, PolarGeometry, RdaCube};
+use radar_ogm_cfar::oscfar::detect_2d_reference;
+use radar_ogm_cfar::{CfarIsm, CfarIsmParams, OsCfar2d, OsCfar2dParams};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Exp1};
+
+fn noise_map(rows: usize, cols: usize, seed: u64) -> Array2<f32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut m = Array2::from_shape_simple_fn((rows, cols), || {
+        let v: f64 = Exp1.sample(&mut rng);
+        v as f32
+    });
+    for _ in 0..300 {
+        let (r, c) = (rng.gen_range(0..rows), rng.gen_range(0..cols));
+        m[[r, c]] *= 100.0;
+    }
+    m
+}
+
+/// A RaDelft-sized cube: exponential noise power plus a ring of Doppler-peaked scatterers at
+/// 15–25 m (one per column, so every column has a first hit to process).
+fn cube(g: &PolarGeometry, seed: u64) -> RdaCube {
+    let (nr, nd, na) = g.cube_shape();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut power = Array3::from_shape_simple_fn((nr, nd, na), || {
+        let v: f64 = Exp1.sample(&mut rng);
+        v as f32
+    });
+    for a in 0..na {
+        let r = rng.gen_range(150..250);
+        let d = rng.gen_range(0..nd);
+        power[[r, d, a]] += 5000.0;
+    }
+    RdaCube::from_array(power.mapv(f32::sqrt), g).expect("finite")
+}
+
+fn bench(c: &mut Criterion) {
+    let g = PolarGeometry::radelft();
+    let (nr, na) = g.grid_shape();
+
+    let map = noise_map(nr, na, 1);
+    let mut det = OsCfar2d::new(OsCfar2dParams::default()).unwrap();
+    let mut mask = Array2::from_elem((nr, na), false);
+    c.bench_function("oscfar2d_radelft", |b| {
+        b.iter(|| det.detect_into(black_box(map.view()), mask.view_mut()).unwrap())
+    });
+
+    let strip = noise_map(40, na, 2);
+    let mut group = c.benchmark_group("reference");
+    group.sample_size(10);
+    group.bench_function("oscfar2d_reference_radelft_40rows", |b| {
+        b.iter(|| detect_2d_reference(&OsCfar2dParams::default(), black_box(strip.view())).unwrap())
+    });
+    group.finish();
+
+    let warper = PolarWarper::new(&g);
+    let grid = noise_map(nr, na, 3);
+    let mut out = Array2::zeros((nr, na));
+    let t = Isometry3::new(nalgebra::Vector3::new(0.8, 0.1, 0.0), nalgebra::Vector3::new(0.0, 0.0, 0.02));
+    c.bench_function("warp_radelft", |b| {
+        b.iter(|| warper.warp_into(black_box(grid.view()), &t, 0.0, out.view_mut()).unwrap())
+    });
+
+    let mut acc = LogOddsAccumulator::new(&g, 25, LogOddsBounds::default()).unwrap();
+    for i in 0..25 {
+        let pose = Isometry3::translation(0.5 * i as f64, 0.0, 0.0);
+        acc.push(grid.view(), &pose, i as f64 * 0.1).unwrap();
+    }
+    c.bench_function("accumulate25_radelft", |b| b.iter(|| acc.accumulate_into(out.view_mut()).unwrap()));
+
+    let cubes = [cube(&g, 4), cube(&g, 5)];
+    let mut est = CfarIsm::new(CfarIsmParams::default(), &g).unwrap();
+    let mut frame = 0usize;
+    let mut step = |est: &mut CfarIsm| {
+        let t = frame as f64 * 0.1;
+        let pose = Isometry3::translation(0.6 * frame as f64, 0.0, 0.0);
+        let input = EstimatorInput::new(&cubes[frame % 2], t).with_pose(pose);
+        frame += 1;
+        est.estimate(&input).unwrap()
+    };
+    for _ in 0..25 {
+        step(&mut est);
+    }
+    assert_eq!(est.frames_stored(), 25);
+    let mut group = c.benchmark_group("frame");
+    group.sample_size(20);
+    group.bench_function("frame_step_radelft", |b| b.iter(|| black_box(step(&mut est))));
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

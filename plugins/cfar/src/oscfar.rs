@@ -22,8 +22,9 @@
 //! (⇒: the k smallest all have f(x) ≤ f(X_(k)) < CUT. ⇐: if at least k values have
 //! f(x) < CUT, the k-th smallest is one of them or below one, and f is monotone.) So the fast
 //! detector counts, per CUT, the training cells with α·x < CUT — a branch-free compare-and-add
-//! over contiguous rows of a padded copy of the map, which the compiler vectorises — and stops
-//! a row early once the count reaches k or can no longer reach it. There is no sort, no
+//! on a padded copy of the map, run for 8 adjacent CUTs of a row at once so that every window
+//! offset is one contiguous 8-wide load (the compiler vectorises it across the CUTs) — and
+//! stops after a window row once every CUT's count has reached k or can no longer reach it. There is no sort, no
 //! selection and no quantisation, and the decision is **bit-for-bit** that of the
 //! sort-per-cell reference ([`detect_2d_reference`], [`detect_1d_reference`]), which sorts the
 //! training values, takes X_(k) and tests fl(α·X_(k)) < CUT with the same f32 α. A sliding
@@ -131,6 +132,9 @@ fn check_power(what: &str, values: ArrayView2<'_, f32>) -> Result<(), CfarIsmErr
     Ok(())
 }
 
+/// CUTs decided together by the blocked 2-D kernel (one 256-bit vector of f32).
+const LANES: usize = 8;
+
 /// Number of values with fl(α·x) < cut (the vectorisable kernel).
 #[inline]
 fn count_below(values: &[f32], alpha: f32, cut: f32) -> usize {
@@ -225,6 +229,53 @@ impl OsCfar2d {
             }
             count >= needed
         };
+        // The same test for LANES adjacent CUTs of one row at once: for every window offset the
+        // LANES training values are one contiguous load, so the compare-and-add runs across
+        // lanes (SIMD) instead of along short window rows. Stops once every lane is decided.
+        let decide_block = |row: usize, col: usize, out: &mut [bool]| {
+            let centre = (row + hr) * pcol + col + ha;
+            let Some(cut) = padded[centre..].first_chunk::<LANES>() else {
+                return;
+            };
+            let mut guard = [0u32; LANES];
+            for g in 0..(2 * gr + 1) {
+                let base = (row + tr + g) * pcol + col + ta;
+                for dc in 0..(2 * ga + 1) {
+                    if let Some(x) = padded[base + dc..].first_chunk::<LANES>() {
+                        for l in 0..LANES {
+                            guard[l] += u32::from(alpha * x[l] < cut[l]);
+                        }
+                    }
+                }
+            }
+            let mut needed = [0u32; LANES];
+            for l in 0..LANES {
+                needed[l] = guard[l] + rank as u32;
+            }
+            let mut count = [0u32; LANES];
+            let mut remaining = total as u32;
+            for w in 0..wr {
+                let base = (row + w) * pcol + col;
+                for dc in 0..wa {
+                    if let Some(x) = padded[base + dc..].first_chunk::<LANES>() {
+                        for l in 0..LANES {
+                            count[l] += u32::from(alpha * x[l] < cut[l]);
+                        }
+                    }
+                }
+                remaining -= wa as u32;
+                let mut undecided = false;
+                for l in 0..LANES {
+                    undecided |= count[l] < needed[l] && count[l] + remaining >= needed[l];
+                }
+                if !undecided {
+                    break;
+                }
+            }
+            for (o, (c, n)) in out.iter_mut().zip(count.iter().zip(&needed)) {
+                *o = c >= n;
+            }
+        };
         let out = out.as_slice_mut().ok_or_else(|| {
             radar_ogm::Error::shape("2-D OS-CFAR output mask", "a standard-layout array", "a strided view")
         })?;
@@ -232,12 +283,14 @@ impl OsCfar2d {
             .par_chunks_mut(cols)
             .enumerate()
             .map(|(row, mask_row)| {
-                let mut n = 0;
-                for (col, m) in mask_row.iter_mut().enumerate() {
-                    *m = decide(row, col);
-                    n += usize::from(*m);
+                let blocks = cols / LANES;
+                for (b, chunk) in mask_row.chunks_exact_mut(LANES).enumerate() {
+                    decide_block(row, b * LANES, chunk);
                 }
-                n
+                for col in blocks * LANES..cols {
+                    mask_row[col] = decide(row, col);
+                }
+                mask_row.iter().filter(|&&m| m).count()
             })
             .sum();
         Ok(detections)
