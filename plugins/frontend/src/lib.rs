@@ -1,1 +1,42 @@
-//! `radar-ogm-frontend` (under construction).
+//! # radar-ogm-frontend
+//!
+//! The TI MMWCAS cascade radar chain of the RaDelft devkit (`generateRadarCubeFFTs.m`) as a
+//! [`radar_ogm::RadarFrontend`]: a complex baseband ADC frame (samples, chirp loops, virtual
+//! channels) becomes a range–Doppler–azimuth cube of linear magnitude (R, D, A) on the sensor's
+//! [`radar_ogm::PolarGeometry`], plus the unfolded Doppler index chosen by the TDMA correction
+//! (the devkit's `dopplerFold`).
+//!
+//! ```text
+//! ADC (N, L, V) ─► Hann·range FFT/N_r ─► crop ─► Hann·Doppler FFT/N_d, fftshift
+//!               ─► TDMA hypothesis test + phase correction ─► ULA, Hann, azimuth FFT, fftshift
+//!               ─► crop ─► |·| ─► RdaCube (R, D, A)
+//! ```
+//!
+//! The same implementation serves every [`radar_ogm::SensorConfig`]: `radelft` (12 TX, 16 RX,
+//! 86-element ULA, 500×128×240) and `compact` (3 TX, 4 RX, 10-element ULA, 128×32×64).
+//! Doppler-compressed range–azimuth maps come straight from the output with
+//! [`radar_ogm::RdaCube::doppler_mean`] / [`radar_ogm::RdaCube::doppler_max`].
+//!
+//! ```no_run
+//! use radar_ogm::{RadarFrontend, RdaCube, SensorConfig};
+//! use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams};
+//!
+//! let sensor = SensorConfig::radelft();
+//! let adc = io::read_adc(std::path::Path::new("frame.npy"), &sensor)?;
+//! let mut frontend = CascadeFrontend::new(sensor, FrontendParams::default())?;
+//! let mut cube = RdaCube::zeros(frontend.geometry());
+//! frontend.process(&adc, &mut cube)?; // no allocation per frame
+//! let ra_max = cube.doppler_max(); // (R, A)
+//! let fold = frontend.doppler_fold(); // (R, D) int16, devkit dopplerFold
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+pub mod algorithm;
+pub mod error;
+pub mod io;
+pub mod params;
+
+pub use algorithm::{CascadeFrontend, TdmaPlan};
+pub use error::FrontendError;
+pub use params::{FrontendParams, Window};

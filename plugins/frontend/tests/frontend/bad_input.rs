@@ -1,0 +1,135 @@
+//! Bad input → typed errors.
+
+use ndarray::{Array2, Array3};
+use num_complex::Complex32;
+use radar_ogm::{AdcFrame, Error, RadarFrontend, RdaCube, SensorConfig};
+use radar_ogm_frontend::{io, CascadeFrontend, FrontendError, FrontendParams};
+
+fn compact_frontend() -> CascadeFrontend {
+    CascadeFrontend::new(SensorConfig::compact(), FrontendParams::default()).unwrap()
+}
+
+#[test]
+fn wrong_sample_and_channel_counts() {
+    let s = SensorConfig::compact();
+    let mut fe = compact_frontend();
+    let mut cube = RdaCube::zeros(fe.geometry());
+    let adc = AdcFrame { data: Array3::zeros((s.samples_per_chirp - 1, s.chirp_loops, s.virtual_channels())) };
+    let e = fe.process(&adc, &mut cube).unwrap_err();
+    assert!(matches!(e, Error::Shape { .. }), "{e}");
+    assert!(e.to_string().contains("sample count"), "{e}");
+    let adc = AdcFrame { data: Array3::zeros((s.samples_per_chirp, s.chirp_loops, s.virtual_channels() + 1)) };
+    let e = fe.process(&adc, &mut cube).unwrap_err();
+    assert!(e.to_string().contains("virtual-channel count"), "{e}");
+    let adc = AdcFrame { data: Array3::zeros((s.samples_per_chirp, s.chirp_loops + 2, s.virtual_channels())) };
+    assert!(fe.process(&adc, &mut cube).unwrap_err().to_string().contains("chirp-loop count"));
+}
+
+#[test]
+fn wrong_cube_and_fold_buffers() {
+    let mut fe = compact_frontend();
+    let adc = AdcFrame::zeros(&SensorConfig::compact());
+    let mut wrong = RdaCube::zeros(&radar_ogm::PolarGeometry::radelft());
+    assert!(matches!(fe.process(&adc, &mut wrong), Err(Error::Shape { .. })));
+    let mut cube = RdaCube::zeros(fe.geometry());
+    let mut fold = Array2::zeros((3, 3));
+    assert!(fe.process_with_fold(&adc, &mut cube, &mut fold).is_err());
+}
+
+#[test]
+fn non_finite_sample_is_located() {
+    let s = SensorConfig::compact();
+    let mut fe = compact_frontend();
+    let mut cube = RdaCube::zeros(fe.geometry());
+    let mut adc = AdcFrame::zeros(&s);
+    adc.data[[5, 6, 0]] = Complex32::new(f32::NAN, 0.0);
+    let e = fe.process(&adc, &mut cube).unwrap_err();
+    assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+    assert!(e.to_string().contains("(sample 5, loop 6, channel 0)"), "{e}");
+}
+
+#[test]
+fn config_inconsistencies() {
+    let mut s = SensorConfig::compact();
+    s.range_crop.len = 300; // beyond the 256-point range FFT
+    let e = CascadeFrontend::new(s, FrontendParams::default()).unwrap_err();
+    assert!(matches!(e, FrontendError::Core(Error::InvalidConfig { .. })), "{e}");
+    assert!(e.to_string().contains("range_crop"), "{e}");
+
+    let mut s = SensorConfig::compact();
+    s.azimuth_crop.start = 10; // 10 + 64 > 68
+    assert!(CascadeFrontend::new(s, FrontendParams::default()).is_err());
+
+    let mut s = SensorConfig::compact();
+    s.virtual_array.tx_azimuth = vec![0, 5, 10]; // positions 4 and 9 missing from the ULA
+    let e = CascadeFrontend::new(s, FrontendParams::default()).unwrap_err();
+    assert!(e.to_string().contains("gap"), "{e}");
+
+    let mut s = SensorConfig::compact();
+    s.virtual_array.tx_azimuth = vec![0, 4, 8]; // filled 12-element ULA, but no overlap pairs
+    let e = CascadeFrontend::new(s.clone(), FrontendParams::default()).unwrap_err();
+    assert!(matches!(e, FrontendError::Config { .. }), "{e}");
+    assert!(CascadeFrontend::new(s, FrontendParams::without_tdma()).is_ok());
+}
+
+#[test]
+fn bad_files_name_the_file_and_the_problem() {
+    let s = SensorConfig::compact();
+    let dir = tempfile::tempdir().unwrap();
+    // wrong dtype
+    let p = dir.path().join("f32.npy");
+    radar_ogm::dataset::write_array(&p, &Array3::<f32>::zeros((128, 32, 12))).unwrap();
+    let e = io::read_adc(&p, &s).unwrap_err();
+    assert!(matches!(e, FrontendError::WrongDtype { .. }), "{e}");
+    assert!(e.to_string().contains("f32.npy") && e.to_string().contains("<f4"), "{e}");
+    // wrong shape
+    let p = dir.path().join("shape.npy");
+    io::write_adc_npy(&p, &AdcFrame { data: Array3::zeros((128, 32, 11)) }).unwrap();
+    let e = io::read_adc(&p, &s).unwrap_err();
+    assert!(matches!(e, FrontendError::WrongShape { .. }), "{e}");
+    assert!(e.to_string().contains("shape.npy"), "{e}");
+    // truncated
+    let p = dir.path().join("trunc.npy");
+    io::write_adc_npy(&p, &AdcFrame::zeros(&s)).unwrap();
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() - 8]).unwrap();
+    let e = io::read_adc(&p, &s).unwrap_err();
+    assert!(matches!(e, FrontendError::WrongLength { .. }), "{e}");
+    // not npy
+    let p = dir.path().join("junk.npy");
+    std::fs::write(&p, b"hello").unwrap();
+    assert!(matches!(io::read_adc(&p, &s).unwrap_err(), FrontendError::BadHeader { .. }));
+    // raw of the wrong size
+    let p = dir.path().join("frame.bin");
+    std::fs::write(&p, vec![0u8; 100]).unwrap();
+    let e = io::read_adc(&p, &s).unwrap_err();
+    assert!(
+        matches!(e, FrontendError::WrongLength { expected_bytes, .. } if expected_bytes == 128 * 32 * 12 * 8),
+        "{e}"
+    );
+    // missing
+    assert!(matches!(io::read_adc(&dir.path().join("none.npy"), &s).unwrap_err(), FrontendError::Io { .. }));
+    // NaN in a file
+    let p = dir.path().join("nan.bin");
+    let mut adc = AdcFrame::zeros(&s);
+    adc.data[[1, 2, 3]] = Complex32::new(0.0, f32::INFINITY);
+    io::write_adc_raw(&p, &adc).unwrap();
+    let e = io::read_adc(&p, &s).unwrap_err();
+    assert!(e.to_string().contains("(sample 1, loop 2, channel 3)"), "{e}");
+}
+
+#[test]
+fn files_round_trip() {
+    let s = SensorConfig::compact();
+    let dir = tempfile::tempdir().unwrap();
+    let mut adc = AdcFrame::zeros(&s);
+    for (i, x) in adc.data.iter_mut().enumerate() {
+        *x = Complex32::new(i as f32 * 0.5, -(i as f32));
+    }
+    let p = dir.path().join("a.npy");
+    io::write_adc_npy(&p, &adc).unwrap();
+    assert_eq!(io::read_adc(&p, &s).unwrap(), adc);
+    let p = dir.path().join("a.bin");
+    io::write_adc_raw(&p, &adc).unwrap();
+    assert_eq!(io::read_adc(&p, &s).unwrap(), adc);
+}

@@ -1,0 +1,93 @@
+//! Reference ladder: the fast chain equals the naive direct-DFT chain.
+
+use num_complex::Complex64;
+use radar_ogm::geometry::{BinCrop, VirtualArray};
+use radar_ogm::SensorConfig;
+use radar_ogm_frontend::FrontendParams;
+
+use crate::naive::{naive_chain, NaiveOptions};
+use crate::run_fast;
+use crate::sim::{azimuth_of_column, range_of_row, simulate, Target};
+
+/// A seeded noisy frame with a few targets, some of them fast (folded) movers.
+fn frame(sensor: &SensorConfig) -> radar_ogm::AdcFrame {
+    let dv = sensor.doppler_bin_mps();
+    let (rows, cols) = (sensor.range_crop.len as f64, sensor.azimuth_crop.len as f64);
+    let targets = [
+        Target::new(range_of_row(sensor, 0.16 * rows), 0.0, azimuth_of_column(sensor, 0.18 * cols)),
+        Target {
+            amplitude: Complex64::new(0.3, -0.7),
+            ..Target::new(range_of_row(sensor, 0.45 * rows), 21.4 * dv, azimuth_of_column(sensor, 0.63 * cols))
+        },
+        Target {
+            amplitude: Complex64::new(-0.5, 0.2),
+            ..Target::new(range_of_row(sensor, 0.7 * rows), -27.7 * dv, azimuth_of_column(sensor, 0.39 * cols))
+        },
+    ];
+    simulate(sensor, &targets, 0.05, 7)
+}
+
+fn compare(sensor: &SensorConfig, params: FrontendParams, opt: NaiveOptions) {
+    let adc = frame(sensor);
+    let (fast, fast_fold) = run_fast(sensor, params, &adc);
+    let (slow, slow_fold) = naive_chain(sensor, &adc, opt);
+    assert_eq!(fast.dim(), slow.dim());
+    let peak = slow.iter().cloned().fold(0.0f64, f64::max);
+    assert!(peak > 0.0);
+    let mut worst = 0.0f64;
+    for (f, s) in fast.view().iter().zip(slow.iter()) {
+        worst = worst.max((*f as f64 - s).abs() / peak);
+    }
+    assert!(worst <= 1e-4, "{}: max |fast − naive| / peak = {worst:.3e}", sensor.name);
+    let mismatched = fast_fold.iter().zip(slow_fold.iter()).filter(|(a, b)| a != b).count();
+    assert_eq!(mismatched, 0, "{}: {mismatched} Doppler-fold cells differ", sensor.name);
+}
+
+#[test]
+fn compact_with_tdma_matches_naive() {
+    compare(&SensorConfig::compact(), FrontendParams::default(), NaiveOptions { tdma: true, devkit_offset: true });
+}
+
+#[test]
+fn compact_without_tdma_matches_naive() {
+    compare(
+        &SensorConfig::compact(),
+        FrontendParams::without_tdma(),
+        NaiveOptions { tdma: false, devkit_offset: true },
+    );
+}
+
+#[test]
+fn compact_exact_tdma_index_matches_naive() {
+    let params = FrontendParams { tdma_devkit_index_offset: false, ..Default::default() };
+    compare(&SensorConfig::compact(), params, NaiveOptions { tdma: true, devkit_offset: false });
+}
+
+/// An odd-sized sensor: even TX count (4), non-power-of-two FFT sizes, zero padding on every
+/// axis, overlapping pairs between every consecutive slot.
+fn odd_sensor() -> SensorConfig {
+    let mut s = SensorConfig::compact();
+    s.name = "odd".into();
+    s.samples_per_chirp = 90;
+    s.range_fft_size = 120;
+    s.range_crop = BinCrop { start: 5, len: 100 };
+    s.chirp_loops = 14;
+    s.doppler_fft_size = 18;
+    s.virtual_array = VirtualArray {
+        tx_azimuth: vec![0, 2, 4, 6],
+        tx_elevation: vec![0; 4],
+        rx_azimuth: vec![0, 1, 2],
+        rx_elevation: vec![0; 3],
+    };
+    s.azimuth_fft_size = 40;
+    s.azimuth_crop = BinCrop { start: 2, len: 36 };
+    s
+}
+
+#[test]
+fn odd_sizes_and_even_tx_match_naive() {
+    let s = odd_sensor();
+    s.validate().unwrap();
+    assert_eq!(s.virtual_array.overlap_pairs().len(), 3);
+    compare(&s, FrontendParams::default(), NaiveOptions { tdma: true, devkit_offset: true });
+}
