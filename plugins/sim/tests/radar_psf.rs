@@ -77,7 +77,7 @@ fn reference_chain(sensor: &SensorConfig, adc: &AdcFrame, rows: &[usize], tdma: 
             }
         }
         let mut cube_row = Vec::with_capacity(nd);
-        for b in 0..nd {
+        for (b, dtw) in dop_tw.iter().enumerate() {
             let unwrapped = match tdma {
                 Tdma::BinCentre(fold) => b as f64 - (nd / 2) as f64 + fold(row, b) as f64 * nd as f64,
                 Tdma::Exact(mu) => mu,
@@ -85,7 +85,7 @@ fn reference_chain(sensor: &SensorConfig, adc: &AdcFrame, rows: &[usize], tdma: 
             let y: Vec<Complex64> = (0..ula.len())
                 .map(|p| {
                     let mut acc = Complex64::default();
-                    for (xl, t) in x.iter().zip(&dop_tw[b]) {
+                    for (xl, t) in x.iter().zip(dtw) {
                         acc += xl[p] * t;
                     }
                     let slot = sensor.virtual_array.tx_slot_of(ula[p]) as f64;
