@@ -62,7 +62,7 @@ fn lone_corner_reflector_lands_in_its_bins() {
         }
         // With thermal noise, at bin centres. Compact's azimuth has 6.8 padded bins per
         // resolution cell, so neighbouring columns of the flat main-lobe top differ by ≈ 1 %:
-        // at its ≈ 20–40 dB SNR the noise may move the argmax by one column there.
+        // even at its ≈ 40–60 dB SNR here the noise may move the argmax by one column there.
         let mut model = RadarModel::new(sensor, RadarModelParams::default()).unwrap();
         let az_tolerance = if g.name() == "compact" { 1 } else { 0 };
         for (row, col) in [
@@ -70,7 +70,8 @@ fn lone_corner_reflector_lands_in_its_bins() {
             (g.range_bins() / 2, g.azimuth_bins() / 2 + 3),
             (g.range_bins() - 5, g.azimuth_bins() - 8),
         ] {
-            let s = at(g.range_of(row), g.azimuth_centres()[col].to_degrees(), 0.0, Vector3::zeros(), 10.0);
+            // A 30 dBsm calibration trihedral (σ = 4πa⁴/(3λ²), edge a ≈ 0.18 m at 77 GHz).
+            let s = at(g.range_of(row), g.azimuth_centres()[col].to_degrees(), 0.0, Vector3::zeros(), 1000.0);
             let (peak, r, d, a) = argmax(&cube_of(&mut model, &[s], 7));
             assert_eq!((r, d), (row, g.doppler_bins() / 2), "{} with noise", g.name());
             assert!(a.abs_diff(col) <= az_tolerance, "{} with noise: column {a} for {col}", g.name());

@@ -299,3 +299,21 @@ fn fast_path_matches_full_psf_without_noise() {
         assert!(worst <= 1e-5 * peak, "{}: worst {} of peak {}", sensor.name, worst, peak);
     }
 }
+
+#[test]
+fn adc_noise_through_the_chain_matches_the_cube_noise_model() {
+    // σ_c = σ·√Σw_r²/N_r·√Σw_d²/N_d·√Σw_az²: pure ADC noise through the reference chain has
+    // Rayleigh magnitudes with mean σ_c·√(π/2) = noise_floor().
+    let sensor = SensorConfig::compact();
+    let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+    let mut adc = AdcFrame::zeros(&sensor);
+    model.synthesize_adc(&[], &mut ChaCha8Rng::seed_from_u64(21), &mut adc).unwrap();
+    let rows: Vec<usize> = (0..model.geometry().range_bins()).step_by(2).collect();
+    let reference = reference_chain(&sensor, &adc, &rows, Tdma::BinCentre(&|_, _| 0));
+    let mags: Vec<f64> = reference.iter().flatten().flatten().map(|z| z.norm()).collect();
+    let mean = mags.iter().sum::<f64>() / mags.len() as f64;
+    let power = mags.iter().map(|m| m * m).sum::<f64>() / mags.len() as f64;
+    println!("chain noise mean {mean:.4}, model floor {:.4}", model.noise_floor());
+    assert!((mean / model.noise_floor() - 1.0).abs() < 0.02, "{mean} vs {}", model.noise_floor());
+    assert!((power / (2.0 * model.cube_noise_std().powi(2)) - 1.0).abs() < 0.04);
+}

@@ -2,9 +2,7 @@
 //! summed coherently per range row, plus complex Gaussian noise, then magnitude.
 
 use num_complex::{Complex32, Complex64};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
+use rand::Rng;
 use rayon::prelude::*;
 use std::cell::RefCell;
 use std::f64::consts::TAU;
@@ -12,9 +10,9 @@ use std::f64::consts::TAU;
 use radar_ogm::cube::RdaCube;
 use radar_ogm::geometry::PolarGeometry;
 
-use super::adc::expand_seed;
 use super::kernel::{cyclic_runs, AxisKernel};
 use super::model::{Projection, RadarModel};
+use super::noise::{NoiseTables, Xoshiro256pp};
 use super::RadarError;
 use crate::scatterer::Scatterer;
 
@@ -39,7 +37,7 @@ struct Prepared {
 }
 
 /// Per-frame buffers of the cube synthesis (grown once, reused).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub(crate) struct CubePlan {
     projections: Vec<Projection>,
     prepared: Vec<Prepared>,
@@ -50,6 +48,7 @@ pub(crate) struct CubePlan {
     row_fill: Vec<u32>,
     /// (scatterer, range-kernel index) per touched row, grouped by row.
     entries: Vec<(u32, u32)>,
+    noise: NoiseTables,
 }
 
 impl CubePlan {
@@ -57,7 +56,13 @@ impl CubePlan {
         CubePlan {
             row_start: vec![0; geometry.range_bins() + 1],
             row_fill: vec![0; geometry.range_bins()],
-            ..Default::default()
+            projections: Vec::new(),
+            prepared: Vec::new(),
+            range_k: Vec::new(),
+            doppler_k: Vec::new(),
+            azimuth_k: Vec::new(),
+            entries: Vec::new(),
+            noise: NoiseTables::new(),
         }
     }
 }
@@ -189,7 +194,7 @@ impl RadarModel {
 
         // 4. Rows in parallel: coherent sum, noise, magnitude.
         let sigma = self.cube_noise_std as f32;
-        let chacha_seed = expand_seed(seed);
+        let tables = &self.plan.noise;
         let row_len = nd_out * na_out;
         let (n_doppler, n_azimuth) = (self.sensor.doppler_fft_size, self.sensor.azimuth_fft_size);
         let plan = &self.plan;
@@ -227,12 +232,18 @@ impl RadarModel {
                     });
                 }
                 if sigma > 0.0 {
-                    let mut r = ChaCha8Rng::from_seed(chacha_seed);
-                    r.set_stream(row as u64);
+                    // One draw per cell, whether or not the cell holds signal, so the stream
+                    // (and the bytes) depend only on (seed, row).
+                    let mut r = Xoshiro256pp::new(seed, row as u64);
                     for (o, z) in out.iter_mut().zip(scratch.iter()) {
-                        let re: f32 = r.sample(StandardNormal);
-                        let im: f32 = r.sample(StandardNormal);
-                        *o = (z + Complex32::new(sigma * re, sigma * im)).norm();
+                        let bits = r.next_u64();
+                        let rho = sigma * tables.rayleigh((bits >> 32) as u32);
+                        *o = if z.re == 0.0 && z.im == 0.0 {
+                            rho
+                        } else {
+                            let (c, s) = tables.phase(bits as u32);
+                            (z + Complex32::new(rho * c, rho * s)).norm()
+                        };
                     }
                 } else {
                     for (o, z) in out.iter_mut().zip(scratch.iter()) {

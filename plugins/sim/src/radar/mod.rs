@@ -85,9 +85,11 @@
 //! strength, not with the cube.
 //!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
-//! sums its scatterers in list order and draws its noise from its own ChaCha8 stream (seed
-//! from the caller's RNG, stream = row), so a seed gives identical bytes whatever the thread
-//! count.
+//! sums its scatterers in list order and draws its noise from its own xoshiro256++ stream
+//! (seed from one draw of the caller's RNG, stream = row), so a seed gives identical bytes
+//! whatever the thread count. The noise is drawn as Rayleigh magnitude × uniform phase (an
+//! exact representation of circular complex Gaussian noise) from tables (`noise.rs`), one
+//! 64-bit draw per cell: the noise of 15 M RaDelft cells is the bulk of a frame's cost.
 //!
 //! # ADC level
 //! [`RadarModel::synthesize_adc`] writes the exact beat signal above for every TX slot, RX,
@@ -113,6 +115,7 @@ mod adc;
 mod cube;
 mod kernel;
 mod model;
+mod noise;
 mod params;
 
 pub use model::RadarModel;
