@@ -1,0 +1,157 @@
+//! The simulator's cube-level synthesis against its ADC-level synthesis run through the real
+//! frontend (`radar-ogm-frontend`'s `CascadeFrontend`, TDMA correction on), on the same
+//! scatterer sets, for both shipped sensors.
+//!
+//! What is compared (noise-free unless stated): for every scatterer, the argmax of the cube in
+//! a window around it (must be the same cell in both), the magnitude there (within
+//! `PEAK_DB`), and every cell within 20 dB of the strongest peak (reported, bounded by
+//! `MAIN_LOBE_DB`). The cube level models the frontend's TDMA correction as ideal; the
+//! frontend corrects with the Doppler-bin centre and, by default, with the devkit's 1-based
+//! index offset (a residual 2π/(N_tx·N_d) rad per slot even at zero Doppler), which is what
+//! the tolerances absorb. Noise: ADC noise through the frontend has the cube model's floor.
+
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use radar_ogm::adc::AdcFrame;
+use radar_ogm::cube::RdaCube;
+use radar_ogm::frontend::RadarFrontend;
+use radar_ogm::geometry::{PolarGeometry, SensorConfig};
+use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
+use radar_ogm_sim::radar::{RadarModel, RadarModelParams};
+use radar_ogm_sim::scatterer::{Scatterer, ScattererKind};
+
+/// Largest peak-magnitude difference allowed, dB.
+const PEAK_DB: f64 = 0.5;
+/// Largest difference allowed on cells within 20 dB of the strongest peak, dB.
+const MAIN_LOBE_DB: f64 = 1.5;
+
+fn at(range: f64, az_deg: f64, el_deg: f64, v_radial: f64, rcs: f64, phase: f64) -> Scatterer {
+    let (az, el) = (az_deg.to_radians(), el_deg.to_radians());
+    let dir = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    Scatterer { position: dir * range, velocity: dir * v_radial, rcs_m2: rcs, phase_rad: phase, kind: ScattererKind::Static }
+}
+
+/// Scenes per sensor: on-grid, off-grid, elevated, folded movers and static clutter seen from
+/// a moving ego, separated enough that each range–Doppler cell has one dominant scatterer
+/// (the TDMA hypothesis test picks one fold per cell).
+fn scenes(g: &PolarGeometry) -> Vec<(&'static str, Vec<Scatterer>)> {
+    let v_amb = g.doppler_bin_mps() * (g.doppler_bins() / 2) as f64;
+    let on_grid = at(g.range_of(g.range_bins() / 4), g.azimuth_centres()[g.azimuth_bins() / 3].to_degrees(), 0.0, g.doppler_velocities()[g.doppler_bins() / 2 + 3], 1.0, 0.2);
+    let off_grid = vec![
+        at(7.37, 21.3, 0.0, 0.37 * v_amb, 3.0, 1.0),
+        at(18.91, -33.7, 4.0, -0.61 * v_amb, 10.0, -0.4),
+        at(33.3, 52.1, -6.0, 0.11 * v_amb, 20.0, 2.2),
+    ];
+    // Ego at 10 m/s past static points (v_r = −10·cos θ·cos φ, folded) and a fast oncoming car.
+    let ego: Vec<Scatterer> = [(-55.0, 5.2), (-12.0, 11.4), (8.0, 16.9), (38.0, 24.3), (63.0, 30.8)]
+        .iter()
+        .map(|&(az, r): &(f64, f64)| at(r, az, 0.0, -10.0 * az.to_radians().cos(), 5.0, r))
+        .chain(std::iter::once(at(41.7, -4.0, 0.0, -19.3, 10.0, 0.0)))
+        .collect();
+    vec![("on-grid", vec![on_grid]), ("off-grid", off_grid), ("ego-motion", ego)]
+}
+
+struct Outcome {
+    worst_peak_db: f64,
+    worst_lobe_db: f64,
+}
+
+fn compare(sensor: SensorConfig, frontend_params: FrontendParams) -> Outcome {
+    let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
+    let mut frontend = CascadeFrontend::new(sensor.clone(), frontend_params).unwrap();
+    let g = model.geometry().clone();
+    let (_, nd, na) = g.cube_shape();
+    let mut worst_peak_db: f64 = 0.0;
+    let mut worst_lobe_db: f64 = 0.0;
+    for (name, scene) in scenes(&g) {
+        let mut cube = RdaCube::zeros(&g);
+        model.synthesize_cube(&scene, &mut ChaCha8Rng::seed_from_u64(1), &mut cube).unwrap();
+        let mut adc = AdcFrame::zeros(&sensor);
+        model.synthesize_adc(&scene, &mut ChaCha8Rng::seed_from_u64(1), &mut adc).unwrap();
+        let mut chain = RdaCube::zeros(frontend.geometry());
+        frontend.process(&adc, &mut chain).unwrap();
+        let (c, f) = (cube.view(), chain.view());
+        for s in &scene {
+            // Window: ±3 range rows, the scatterer's folded Doppler ±3, ±6 columns.
+            let r0 = g.nearest_range_bin(s.range_m()).unwrap();
+            let d0 = g.folded_doppler_bin(s.radial_velocity_mps());
+            let a0 = g.fractional_azimuth_bin_of_sin(s.position.y / s.range_m()).round() as usize;
+            let mut best_c = (0.0f32, 0, 0, 0);
+            let mut best_f = (0.0f32, 0, 0, 0);
+            for r in r0.saturating_sub(3)..(r0 + 4).min(g.range_bins()) {
+                for dd in 0..7 {
+                    let d = (d0 + nd + dd - 3) % nd;
+                    for a in a0.saturating_sub(6)..(a0 + 7).min(na) {
+                        if c[[r, d, a]] > best_c.0 {
+                            best_c = (c[[r, d, a]], r, d, a);
+                        }
+                        if f[[r, d, a]] > best_f.0 {
+                            best_f = (f[[r, d, a]], r, d, a);
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                (best_c.1, best_c.2, best_c.3),
+                (best_f.1, best_f.2, best_f.3),
+                "{} {name}: peak cell of the scatterer at {:.2} m, {:.1}°",
+                g.name(),
+                s.range_m(),
+                s.azimuth_rad().to_degrees()
+            );
+            assert_eq!((best_c.1, best_c.2, best_c.3), (r0, d0, a0), "{} {name}: expected bins", g.name());
+            let diff = 20.0 * (best_c.0 as f64 / best_f.0 as f64).log10();
+            worst_peak_db = worst_peak_db.max(diff.abs());
+            assert!(diff.abs() < PEAK_DB, "{} {name}: peak {} vs {} ({diff:.3} dB)", g.name(), best_c.0, best_f.0);
+        }
+        let strongest = f.iter().cloned().fold(0.0f32, f32::max);
+        for (x, y) in c.iter().zip(f.iter()) {
+            if *y > 0.1 * strongest {
+                let diff = 20.0 * (*x as f64 / *y as f64).log10();
+                worst_lobe_db = worst_lobe_db.max(diff.abs());
+            }
+        }
+        assert!(worst_lobe_db < MAIN_LOBE_DB, "{} {name}: main-lobe cells differ by {worst_lobe_db:.3} dB", g.name());
+    }
+    Outcome { worst_peak_db, worst_lobe_db }
+}
+
+#[test]
+fn cube_level_matches_adc_through_frontend_compact() {
+    for (label, params) in [
+        ("devkit TDMA index", FrontendParams::default()),
+        ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }),
+    ] {
+        let o = compare(SensorConfig::compact(), params);
+        println!("compact, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB", o.worst_peak_db, o.worst_lobe_db);
+    }
+}
+
+#[test]
+fn cube_level_matches_adc_through_frontend_radelft() {
+    for (label, params) in [
+        ("devkit TDMA index", FrontendParams::default()),
+        ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }),
+    ] {
+        let o = compare(SensorConfig::radelft(), params);
+        println!("radelft, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB", o.worst_peak_db, o.worst_lobe_db);
+    }
+}
+
+#[test]
+fn adc_noise_through_frontend_has_the_cube_noise_floor() {
+    for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
+        let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+        let mut frontend = CascadeFrontend::new(sensor.clone(), FrontendParams::default()).unwrap();
+        let mut adc = AdcFrame::zeros(&sensor);
+        model.synthesize_adc(&[], &mut ChaCha8Rng::seed_from_u64(5), &mut adc).unwrap();
+        let mut chain = RdaCube::zeros(frontend.geometry());
+        frontend.process(&adc, &mut chain).unwrap();
+        let x = chain.as_slice();
+        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
+        println!("{}: frontend noise mean {mean:.4}, model floor {:.4}", sensor.name, model.noise_floor());
+        assert!((mean / model.noise_floor() - 1.0).abs() < 0.02, "{}: {mean} vs {}", sensor.name, model.noise_floor());
+    }
+}
