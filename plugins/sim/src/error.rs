@@ -18,6 +18,33 @@ pub enum SimError {
         /// Why it is invalid.
         reason: String,
     },
+    /// A scene came out with no objects at all (e.g. every density set to zero).
+    #[error("scene `{preset}` has no objects: raise scene.object_density or scene.actor_density")]
+    EmptyScene {
+        /// Preset name.
+        preset: String,
+    },
+    /// A speed beyond what the radar model handles for the chosen sensor.
+    #[error("`{field}` = {speed_mps} m/s exceeds the {limit_mps:.2} m/s the `{sensor}` radar model allows ({why})")]
+    SpeedBeyondDoppler {
+        /// The offending field.
+        field: String,
+        /// Its value, m/s.
+        speed_mps: f64,
+        /// The limit, m/s.
+        limit_mps: f64,
+        /// Sensor name.
+        sensor: String,
+        /// What sets the limit.
+        why: String,
+    },
+}
+
+impl SimError {
+    /// An [`SimError::InvalidConfig`] for `field`.
+    pub fn config(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        SimError::InvalidConfig { field: field.into(), reason: reason.into() }
+    }
 }
 
 impl From<SimError> for radar_ogm::Error {

@@ -1,12 +1,13 @@
 //! `radar-ogm-sim`: a synthetic driving world (scenes, ego motion, LiDAR, radar, odometry).
-//!
-//! Under construction: the world side (scene, ego, LiDAR, scatterer extraction, FrameSource)
-//! and the radar side (ADC-level and cube-level synthesis from [`scatterer::Scatterer`]s) are
-//! built in parallel and meet at the scatterer list.
 #![deny(missing_docs)]
 
+pub mod ego;
 pub mod error;
+pub mod extract;
+pub mod lidar;
 pub mod radar;
+pub mod raycast;
 pub mod scatterer;
+pub mod scene;
 
 pub use error::SimError;

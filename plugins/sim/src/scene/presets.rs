@@ -1,0 +1,764 @@
+//! Seven named scene presets in the spirit of the RaDelft recordings, each generated from a
+//! seed (same seed and parameters → the same scene, bit for bit).
+//!
+//! Scene numbers (RaDelft split convention: train 1, 3, 4, 5, 7; validation 2; test 6):
+//!
+//! | # | preset | split | character |
+//! |---|---|---|---|
+//! | 1 | `open-road` | train | rural road, guard rail, sparse poles: long views, many no-hit columns |
+//! | 2 | `suburban-trees` | validation | curves, tree rows, hedges, detached houses set back |
+//! | 3 | `urban-canyon` | train | continuous facades, parked cars both sides, pedestrians |
+//! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, trees, fences, low buildings |
+//! | 5 | `parking-lot` | train | rows of parked cars, lamp posts, slow ego |
+//! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings |
+//! | 7 | `mixed` | train | all of the above in turn |
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::Arc;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::object::{Motion, Object, ObjectClass, Part};
+use super::path::{Path, Segment};
+use super::shape::Shape;
+use super::terrain::{Hump, Terrain};
+use super::{Road, Scene};
+use crate::error::SimError;
+
+/// A named scene preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// Scene 1: open road.
+    OpenRoad,
+    /// Scene 2: suburban with trees.
+    SuburbanTrees,
+    /// Scene 3: urban canyon.
+    UrbanCanyon,
+    /// Scene 4: campus with cyclists.
+    CampusCyclists,
+    /// Scene 5: parking lot.
+    ParkingLot,
+    /// Scene 6: junctions with traffic.
+    JunctionTraffic,
+    /// Scene 7: mixed.
+    Mixed,
+}
+
+/// Dataset split of a scene number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Split {
+    /// Training.
+    Train,
+    /// Validation.
+    Validation,
+    /// Test.
+    Test,
+}
+
+impl Preset {
+    /// All presets in scene-number order (index + 1 = scene number).
+    pub const ALL: [Preset; 7] = [
+        Preset::OpenRoad,
+        Preset::SuburbanTrees,
+        Preset::UrbanCanyon,
+        Preset::CampusCyclists,
+        Preset::ParkingLot,
+        Preset::JunctionTraffic,
+        Preset::Mixed,
+    ];
+
+    /// Scene number 1..7.
+    pub fn scene_number(self) -> usize {
+        Preset::ALL.iter().position(|&p| p == self).map(|i| i + 1).unwrap_or(0)
+    }
+
+    /// Preset of a scene number 1..7.
+    pub fn from_scene_number(n: usize) -> Result<Preset, SimError> {
+        if (1..=7).contains(&n) {
+            Ok(Preset::ALL[n - 1])
+        } else {
+            Err(SimError::config("scene", format!("scene number {n} is outside 1..7")))
+        }
+    }
+
+    /// Kebab-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::OpenRoad => "open-road",
+            Preset::SuburbanTrees => "suburban-trees",
+            Preset::UrbanCanyon => "urban-canyon",
+            Preset::CampusCyclists => "campus-cyclists",
+            Preset::ParkingLot => "parking-lot",
+            Preset::JunctionTraffic => "junction-traffic",
+            Preset::Mixed => "mixed",
+        }
+    }
+
+    /// Look a preset up by its name.
+    pub fn from_name(name: &str) -> Result<Preset, SimError> {
+        Preset::ALL.iter().copied().find(|p| p.name() == name).ok_or_else(|| {
+            SimError::config(
+                "preset",
+                format!(
+                    "unknown preset `{name}` (known: {})",
+                    Preset::ALL.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })
+    }
+
+    /// RaDelft-style split: train 1, 3, 4, 5, 7; validation 2; test 6.
+    pub fn split(self) -> Split {
+        match self.scene_number() {
+            2 => Split::Validation,
+            6 => Split::Test,
+            _ => Split::Train,
+        }
+    }
+}
+
+/// Scene generation parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SceneParams {
+    /// Multiplier of static object densities (1 = the preset's own), ≥ 0.
+    pub object_density: f64,
+    /// Multiplier of moving-actor densities, ≥ 0.
+    pub actor_density: f64,
+    /// Length of the ego route, m (> 0); the source sizes it from the frame count when it
+    /// builds the scene.
+    pub route_length_m: f64,
+}
+
+impl Default for SceneParams {
+    fn default() -> Self {
+        SceneParams { object_density: 1.0, actor_density: 1.0, route_length_m: 400.0 }
+    }
+}
+
+impl SceneParams {
+    /// Check the values.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for (field, v) in [("scene.object_density", self.object_density), ("scene.actor_density", self.actor_density)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(SimError::config(field, format!("must be finite and ≥ 0, got {v}")));
+            }
+        }
+        if !(self.route_length_m.is_finite() && self.route_length_m >= 50.0 && self.route_length_m <= 20_000.0) {
+            return Err(SimError::config(
+                "scene.route_length_m",
+                format!("must be in 50..20000 m, got {}", self.route_length_m),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What a preset puts along its roads (densities per 100 m of road and side).
+#[derive(Clone, Debug)]
+struct Spec {
+    half_width: f64,
+    kerbs: bool,
+    sidewalk: f64,
+    /// (setback from the kerb, length range, depth, height range, probability of a gap).
+    buildings: Option<(f64, [f64; 2], f64, [f64; 2], f64)>,
+    parked_per_100m: f64,
+    /// Parked perpendicular in rows (parking lot) rather than along the kerb.
+    parking_rows: bool,
+    tree_spacing: Option<f64>,
+    tree_offset: f64,
+    hedge_prob: f64,
+    hedge_offset: f64,
+    pole_spacing: Option<f64>,
+    guard_rail: bool,
+    fence_offset: Option<f64>,
+    peds_per_100m: f64,
+    cyclists_per_100m: f64,
+    cars_ahead_per_100m: f64,
+    cars_oncoming_per_100m: f64,
+    junction_spacing: Option<f64>,
+    cross_traffic: usize,
+    cruise: f64,
+    grade: f64,
+    wave: f64,
+    humps_per_100m: f64,
+}
+
+fn spec(p: Preset) -> Spec {
+    let base = Spec {
+        half_width: 3.5,
+        kerbs: true,
+        sidewalk: 2.5,
+        buildings: None,
+        parked_per_100m: 0.0,
+        parking_rows: false,
+        tree_spacing: None,
+        tree_offset: 4.5,
+        hedge_prob: 0.0,
+        hedge_offset: 6.0,
+        pole_spacing: Some(35.0),
+        guard_rail: false,
+        fence_offset: None,
+        peds_per_100m: 0.0,
+        cyclists_per_100m: 0.0,
+        cars_ahead_per_100m: 0.3,
+        cars_oncoming_per_100m: 0.8,
+        junction_spacing: None,
+        cross_traffic: 0,
+        cruise: 9.0,
+        grade: 0.01,
+        wave: 0.3,
+        humps_per_100m: 0.0,
+    };
+    match p {
+        Preset::OpenRoad => Spec {
+            half_width: 3.75,
+            kerbs: false,
+            sidewalk: 0.0,
+            pole_spacing: Some(60.0),
+            guard_rail: true,
+            cars_ahead_per_100m: 0.15,
+            cars_oncoming_per_100m: 0.4,
+            cruise: 13.5,
+            grade: 0.02,
+            wave: 0.6,
+            ..base
+        },
+        Preset::SuburbanTrees => Spec {
+            buildings: Some((9.0, [9.0, 14.0], 10.0, [5.0, 8.0], 0.35)),
+            parked_per_100m: 4.0,
+            tree_spacing: Some(11.0),
+            hedge_prob: 0.7,
+            hedge_offset: 5.5,
+            peds_per_100m: 1.0,
+            cyclists_per_100m: 0.5,
+            cruise: 9.0,
+            humps_per_100m: 0.4,
+            ..base
+        },
+        Preset::UrbanCanyon => Spec {
+            half_width: 3.25,
+            sidewalk: 3.0,
+            buildings: Some((3.0, [12.0, 30.0], 12.0, [10.0, 22.0], 0.04)),
+            parked_per_100m: 13.0,
+            pole_spacing: Some(22.0),
+            peds_per_100m: 4.0,
+            cyclists_per_100m: 1.0,
+            cars_ahead_per_100m: 0.5,
+            cars_oncoming_per_100m: 1.5,
+            cruise: 7.5,
+            grade: 0.015,
+            wave: 0.2,
+            humps_per_100m: 0.3,
+            ..base
+        },
+        Preset::CampusCyclists => Spec {
+            buildings: Some((14.0, [20.0, 40.0], 15.0, [6.0, 12.0], 0.3)),
+            tree_spacing: Some(14.0),
+            tree_offset: 5.0,
+            fence_offset: Some(9.0),
+            pole_spacing: Some(25.0),
+            peds_per_100m: 5.0,
+            cyclists_per_100m: 6.0,
+            cars_ahead_per_100m: 0.1,
+            cars_oncoming_per_100m: 0.3,
+            cruise: 5.5,
+            humps_per_100m: 0.5,
+            ..base
+        },
+        Preset::ParkingLot => Spec {
+            half_width: 3.0,
+            kerbs: false,
+            sidewalk: 0.0,
+            parked_per_100m: 32.0,
+            parking_rows: true,
+            pole_spacing: Some(20.0),
+            fence_offset: Some(22.0),
+            hedge_prob: 0.5,
+            hedge_offset: 24.0,
+            peds_per_100m: 3.0,
+            cars_ahead_per_100m: 0.2,
+            cars_oncoming_per_100m: 0.5,
+            cruise: 4.0,
+            grade: 0.005,
+            wave: 0.1,
+            ..base
+        },
+        Preset::JunctionTraffic => Spec {
+            buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.1)),
+            parked_per_100m: 5.0,
+            pole_spacing: Some(25.0),
+            peds_per_100m: 2.0,
+            cyclists_per_100m: 1.0,
+            cars_ahead_per_100m: 0.4,
+            cars_oncoming_per_100m: 1.2,
+            junction_spacing: Some(90.0),
+            cross_traffic: 3,
+            cruise: 8.0,
+            ..base
+        },
+        Preset::Mixed => Spec {
+            buildings: Some((6.0, [10.0, 24.0], 10.0, [6.0, 14.0], 0.3)),
+            parked_per_100m: 5.0,
+            tree_spacing: Some(16.0),
+            hedge_prob: 0.3,
+            peds_per_100m: 2.0,
+            cyclists_per_100m: 2.0,
+            cars_oncoming_per_100m: 1.0,
+            junction_spacing: Some(150.0),
+            cross_traffic: 2,
+            cruise: 9.0,
+            humps_per_100m: 0.3,
+            ..base
+        },
+    }
+}
+
+fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> {
+    let mut segs = Vec::new();
+    let mut left = length;
+    let mut sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+    while left > 0.0 {
+        let (straight, radius, angle): (f64, f64, f64) = match p {
+            Preset::OpenRoad => (rng.gen_range(150.0..300.0), rng.gen_range(250.0..500.0), rng.gen_range(0.15..0.35)),
+            Preset::SuburbanTrees => (rng.gen_range(60.0..120.0), rng.gen_range(50.0..90.0), rng.gen_range(0.4..0.9)),
+            Preset::UrbanCanyon => (rng.gen_range(150.0..250.0), rng.gen_range(80.0..150.0), rng.gen_range(0.1..0.3)),
+            Preset::CampusCyclists => (rng.gen_range(60.0..110.0), rng.gen_range(30.0..50.0), rng.gen_range(0.6..1.2)),
+            Preset::ParkingLot => (rng.gen_range(120.0..200.0), rng.gen_range(25.0..40.0), rng.gen_range(0.2..0.5)),
+            Preset::JunctionTraffic => {
+                (rng.gen_range(150.0..250.0), rng.gen_range(60.0..100.0), rng.gen_range(0.2..0.5))
+            }
+            Preset::Mixed => (rng.gen_range(80.0..150.0), rng.gen_range(40.0..120.0), rng.gen_range(0.3..0.8)),
+        };
+        segs.push(Segment::Straight(straight.min(left)));
+        left -= straight;
+        if left <= 0.0 {
+            break;
+        }
+        segs.push(Segment::Arc { radius, angle: sign * angle });
+        left -= radius * angle;
+        sign = -sign;
+    }
+    segs
+}
+
+struct Builder {
+    objects: Vec<Object>,
+}
+
+impl Builder {
+    fn add(&mut self, class: ObjectClass, parts: Vec<Part>, motion: Motion) -> u32 {
+        let id = self.objects.len() as u32;
+        self.objects.push(Object { id, class, parts, motion });
+        id
+    }
+    fn add_static(&mut self, class: ObjectClass, parts: Vec<Part>, position: [f64; 2], yaw: f64) -> u32 {
+        self.add(class, parts, Motion::Static { position, yaw })
+    }
+}
+
+fn part(shape: Shape, class: ObjectClass) -> Part {
+    Part { shape, class, material: class.material() }
+}
+
+fn block(class: ObjectClass, cx: f64, cy: f64, z0: f64, z1: f64, lx: f64, ly: f64) -> Part {
+    part(Shape::Box { centre: [cx, cy, 0.5 * (z0 + z1)], half: [0.5 * lx, 0.5 * ly, 0.5 * (z1 - z0)], yaw: 0.0 }, class)
+}
+
+/// A car: lower body and a glazed cabin (the LiDAR drops out on glass, §6/§8).
+pub fn car_parts(length: f64, width: f64, height: f64) -> Vec<Part> {
+    let mut cabin = block(ObjectClass::Car, -0.08 * length, 0.0, 0.95, height, 0.55 * length, width - 0.15);
+    cabin.material.lidar_dropout = 0.45;
+    vec![block(ObjectClass::Car, 0.0, 0.0, 0.22, 0.95, length, width), cabin]
+}
+
+/// A pedestrian: one 1.75 m cylinder.
+pub fn pedestrian_parts() -> Vec<Part> {
+    vec![part(Shape::Cylinder { centre: [0.0, 0.0], radius: 0.22, z0: 0.0, z1: 1.75 }, ObjectClass::Pedestrian)]
+}
+
+/// A cyclist: the bicycle and the rider above it.
+pub fn cyclist_parts() -> Vec<Part> {
+    vec![
+        block(ObjectClass::Cyclist, 0.0, 0.0, 0.05, 1.0, 1.75, 0.4),
+        part(Shape::Cylinder { centre: [-0.15, 0.0], radius: 0.22, z0: 1.0, z1: 1.8 }, ObjectClass::Cyclist),
+    ]
+}
+
+/// A tree: trunk below 2.5 m (up into the crown) and a crown entirely above 2.5 m.
+pub fn tree_parts(trunk_radius: f64, crown_radius: f64) -> Vec<Part> {
+    let crown_centre = 2.6 + crown_radius;
+    vec![
+        part(
+            Shape::Cylinder { centre: [0.0, 0.0], radius: trunk_radius, z0: -0.3, z1: crown_centre },
+            ObjectClass::TreeTrunk,
+        ),
+        part(Shape::Sphere { centre: [0.0, 0.0, crown_centre], radius: crown_radius }, ObjectClass::TreeCanopy),
+    ]
+}
+
+/// A pole of radius `radius` and height `height`.
+pub fn pole_parts(radius: f64, height: f64) -> Vec<Part> {
+    vec![part(Shape::Cylinder { centre: [0.0, 0.0], radius, z0: -0.3, z1: height }, ObjectClass::Pole)]
+}
+
+fn along(path: &Path, s: f64, lateral: f64) -> ([f64; 2], f64) {
+    let p = path.at(s);
+    let (sn, cs) = p.heading.sin_cos();
+    ([p.position[0] - lateral * sn, p.position[1] + lateral * cs], p.heading)
+}
+
+/// Generate a preset's scene.
+pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene, SimError> {
+    params.validate()?;
+    // One stream per preset so scenes of one seed differ between presets.
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ (0x9E37_79B9_7F4A_7C15u64.wrapping_mul(preset.scene_number() as u64 + 1)));
+    let sp = spec(preset);
+    let length = params.route_length_m;
+    let start_heading = rng.gen_range(-PI..PI);
+    let centre =
+        Arc::new(Path::from_segments([0.0, 0.0], start_heading, &route_segments(preset, length, &mut rng), 0.5));
+    let hw = sp.half_width;
+    let ego_route = Arc::new(centre.offset(-0.5 * hw));
+    let od = params.object_density;
+    let ad = params.actor_density;
+    let mut b = Builder { objects: Vec::new() };
+    let total = centre.length();
+
+    // Junction positions along the route (cross roads perpendicular to it).
+    let mut junctions = Vec::new();
+    if let Some(spacing) = sp.junction_spacing {
+        let mut s = rng.gen_range(40.0..70.0);
+        while s < total - 30.0 {
+            junctions.push(s);
+            s += spacing * rng.gen_range(0.8..1.2);
+        }
+    }
+    let cross_half = 3.5;
+    let clear = |s: f64, margin: f64| junctions.iter().all(|j| (s - j).abs() > cross_half + margin);
+    let mut roads = vec![Road { centreline: centre.clone(), half_width_m: hw }];
+
+    // Terrain: grade along the start heading, a long wave and speed humps across the road.
+    let (gs, gc) = start_heading.sin_cos();
+    let grade = sp.grade * rng.gen_range(-1.0..1.0);
+    let cross_fall = 0.005 * rng.gen_range(-1.0..1.0);
+    let wave_len = rng.gen_range(90.0..160.0);
+    let wave_dir = start_heading + rng.gen_range(-0.3..0.3);
+    let k = 2.0 * PI / wave_len;
+    let mut humps = Vec::new();
+    let n_humps = (sp.humps_per_100m * total / 100.0).round() as usize;
+    let mut last_hump = f64::NEG_INFINITY;
+    for _ in 0..n_humps {
+        let s = rng.gen_range(30.0..total.max(31.0));
+        if (s - last_hump).abs() < 20.0 {
+            continue;
+        }
+        last_hump = s;
+        let p = centre.at(s);
+        humps.push(Hump {
+            point: p.position,
+            along: [-p.heading.sin(), p.heading.cos()],
+            height_m: rng.gen_range(0.05..0.09),
+            half_width_m: rng.gen_range(1.8..2.5),
+            half_length_m: hw,
+        });
+    }
+    let terrain = Terrain::new(
+        0.0,
+        [grade * gc - cross_fall * gs, grade * gs + cross_fall * gc],
+        sp.wave,
+        [k * wave_dir.cos(), k * wave_dir.sin()],
+        rng.gen_range(0.0..2.0 * PI),
+        humps,
+    );
+
+    for side in [1.0f64, -1.0] {
+        // Kerbs, 1 m pieces so that they follow curves and slopes.
+        if sp.kerbs && od > 0.0 {
+            let mut s = 0.0;
+            while s < total {
+                if clear(s, 1.0) {
+                    let (p, h) = along(&centre, s + 0.5, side * (hw + 0.1));
+                    b.add_static(
+                        ObjectClass::Kerb,
+                        vec![block(ObjectClass::Kerb, 0.0, 0.0, -0.2, 0.12, 1.0, 0.2)],
+                        p,
+                        h,
+                    );
+                }
+                s += 1.0;
+            }
+        }
+        // Buildings.
+        if let Some((setback, len_r, depth, h_r, gap)) = sp.buildings {
+            let mut s = rng.gen_range(0.0..10.0);
+            while s < total {
+                let len = rng.gen_range(len_r[0]..len_r[1]);
+                let mid = s + 0.5 * len;
+                if rng.gen_bool(1.0 - gap.clamp(0.0, 1.0))
+                    && rng.gen_bool(od.min(1.0))
+                    && clear(s, 8.0)
+                    && clear(s + len, 8.0)
+                {
+                    let off = hw + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
+                    let (p, h) = along(&centre, mid, side * off);
+                    let height = rng.gen_range(h_r[0]..h_r[1]);
+                    b.add_static(
+                        ObjectClass::Building,
+                        vec![block(ObjectClass::Building, 0.0, 0.0, -0.5, height, len, depth)],
+                        p,
+                        h,
+                    );
+                    // Front hedges of houses (suburban).
+                    if sp.hedge_prob > 0.0 && rng.gen_bool(sp.hedge_prob) {
+                        let (hp, hh) = along(&centre, mid, side * (hw + sp.hedge_offset));
+                        let hheight = rng.gen_range(1.0..1.9);
+                        b.add_static(
+                            ObjectClass::Hedge,
+                            vec![block(
+                                ObjectClass::Hedge,
+                                0.0,
+                                0.0,
+                                -0.2,
+                                hheight,
+                                len * 0.8,
+                                rng.gen_range(0.8..1.6),
+                            )],
+                            hp,
+                            hh,
+                        );
+                    }
+                }
+                s += len + rng.gen_range(0.5..6.0);
+            }
+        } else if sp.hedge_prob > 0.0 {
+            let mut s = rng.gen_range(0.0..20.0);
+            while s < total {
+                let len = rng.gen_range(8.0..25.0);
+                if rng.gen_bool(sp.hedge_prob * od.min(1.0)) {
+                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (hw + sp.hedge_offset));
+                    b.add_static(
+                        ObjectClass::Hedge,
+                        vec![block(ObjectClass::Hedge, 0.0, 0.0, -0.2, 1.6, len, 1.2)],
+                        hp,
+                        hh,
+                    );
+                }
+                s += len + rng.gen_range(2.0..15.0);
+            }
+        }
+        // Parked cars.
+        let n_parked = (sp.parked_per_100m * od * total / 100.0).round() as usize;
+        if sp.parking_rows {
+            // Perpendicular bays 2.6 m wide, two rows per side (nose to nose), some bays empty.
+            let mut s = 2.0;
+            while s < total {
+                for row in 0..2 {
+                    if rng.gen_bool((sp.parked_per_100m * od / 80.0).clamp(0.0, 0.95)) {
+                        let off = hw + 2.6 + row as f64 * 5.2;
+                        let (p, h) = along(&centre, s, side * off);
+                        let yaw = h + FRAC_PI_2 + if rng.gen_bool(0.5) { 0.0 } else { PI } + rng.gen_range(-0.06..0.06);
+                        b.add_static(
+                            ObjectClass::Car,
+                            car_parts(rng.gen_range(4.2..4.9), rng.gen_range(1.75..1.95), rng.gen_range(1.4..1.7)),
+                            p,
+                            yaw,
+                        );
+                    }
+                }
+                s += 2.6;
+            }
+        } else {
+            for _ in 0..n_parked {
+                let s = rng.gen_range(0.0..total);
+                if !clear(s, 6.0) {
+                    continue;
+                }
+                let (p, h) = along(&centre, s, side * (hw - 1.0));
+                let yaw = h + if side > 0.0 { PI } else { 0.0 } + rng.gen_range(-0.04..0.04);
+                if b.objects.iter().rev().take(40).any(|o| {
+                    o.class == ObjectClass::Car
+                        && matches!(o.motion, Motion::Static{position, ..} if (position[0]-p[0]).hypot(position[1]-p[1]) < 5.2)
+                }) {
+                    continue;
+                }
+                b.add_static(
+                    ObjectClass::Car,
+                    car_parts(rng.gen_range(4.0..4.9), rng.gen_range(1.7..1.9), rng.gen_range(1.4..1.65)),
+                    p,
+                    yaw,
+                );
+            }
+        }
+        // Trees.
+        if let Some(spacing) = sp.tree_spacing {
+            let mut s = rng.gen_range(0.0..spacing);
+            while s < total {
+                if clear(s, 3.0) && rng.gen_bool((0.85 * od).min(1.0)) {
+                    let off = hw + sp.tree_offset + rng.gen_range(-0.5..0.5);
+                    let (p, _) = along(&centre, s, side * off);
+                    b.add_static(
+                        ObjectClass::TreeTrunk,
+                        tree_parts(rng.gen_range(0.12..0.3), rng.gen_range(1.8..3.2)),
+                        p,
+                        0.0,
+                    );
+                }
+                s += spacing * rng.gen_range(0.7..1.3);
+            }
+        }
+        // Poles (lamp posts), alternating sides.
+        if let Some(spacing) = sp.pole_spacing {
+            let mut s = rng.gen_range(0.0..spacing) + if side > 0.0 { 0.0 } else { 0.5 * spacing };
+            while s < total {
+                if clear(s, 1.0) && rng.gen_bool(od.min(1.0)) {
+                    let off = hw + sp.sidewalk.min(1.0) + 0.5;
+                    let (p, _) = along(&centre, s, side * off);
+                    b.add_static(
+                        ObjectClass::Pole,
+                        pole_parts(rng.gen_range(0.06..0.1), rng.gen_range(5.0..8.0)),
+                        p,
+                        0.0,
+                    );
+                }
+                s += spacing * rng.gen_range(0.8..1.2);
+            }
+        }
+        // Guard rail on the right-hand side: 4 m beams on posts every 4 m.
+        if sp.guard_rail && side < 0.0 && od > 0.0 {
+            let mut s = 0.0;
+            while s < total {
+                let (p, h) = along(&centre, s + 2.0, side * (hw + 1.2));
+                let parts = vec![
+                    block(ObjectClass::GuardRail, 0.0, 0.0, 0.45, 0.78, 4.0, 0.12),
+                    block(ObjectClass::GuardRail, -1.9, 0.08, -0.2, 0.75, 0.12, 0.12),
+                ];
+                b.add_static(ObjectClass::GuardRail, parts, p, h);
+                s += 4.0;
+            }
+        }
+        // Fences (5 m panels).
+        if let Some(off) = sp.fence_offset {
+            let mut s = 0.0;
+            while s < total {
+                if clear(s, 2.0) && rng.gen_bool((0.8 * od).min(1.0)) {
+                    let (p, h) = along(&centre, s + 2.5, side * (hw + off));
+                    b.add_static(
+                        ObjectClass::Fence,
+                        vec![block(ObjectClass::Fence, 0.0, 0.0, 0.0, 1.8, 5.0, 0.05)],
+                        p,
+                        h,
+                    );
+                }
+                s += 5.0;
+            }
+        }
+    }
+
+    // Cross roads at junctions: corner buildings and cross traffic.
+    for &sj in &junctions {
+        let jp = centre.at(sj);
+        let n = [-jp.heading.sin(), jp.heading.cos()];
+        let a = [jp.position[0] - 70.0 * n[0], jp.position[1] - 70.0 * n[1]];
+        let bpt = [jp.position[0] + 70.0 * n[0], jp.position[1] + 70.0 * n[1]];
+        let cross = Arc::new(Path::line(a, bpt));
+        roads.push(Road { centreline: cross.clone(), half_width_m: cross_half });
+        if let (Some((setback, len_r, depth, h_r, _)), true) = (sp.buildings, od > 0.0) {
+            for side in [1.0f64, -1.0] {
+                for half in [1.0f64, -1.0] {
+                    let mut d = hw + sp.sidewalk + setback + 1.0;
+                    while d < 60.0 {
+                        let len = rng.gen_range(len_r[0]..len_r[1]).min(20.0);
+                        let mid = 70.0 + half * (d + 0.5 * len);
+                        let off = cross_half + sp.sidewalk + setback + 0.5 * depth;
+                        let (p, h) = along(&cross, mid, side * off);
+                        b.add_static(
+                            ObjectClass::Building,
+                            vec![block(
+                                ObjectClass::Building,
+                                0.0,
+                                0.0,
+                                -0.5,
+                                rng.gen_range(h_r[0]..h_r[1]),
+                                len,
+                                depth,
+                            )],
+                            p,
+                            h,
+                        );
+                        d += len + rng.gen_range(1.0..5.0);
+                    }
+                }
+            }
+        }
+        for k in 0..((sp.cross_traffic as f64 * ad).round() as usize) {
+            let lane = if k % 2 == 0 { cross.offset(-1.75) } else { cross.reversed().offset(-1.75) };
+            let speed = rng.gen_range(5.0..10.0);
+            b.add(
+                ObjectClass::Car,
+                car_parts(rng.gen_range(4.2..4.8), 1.8, 1.5),
+                Motion::Path { path: Arc::new(lane), s0: rng.gen_range(-40.0..60.0), speed },
+            );
+        }
+    }
+
+    // Moving actors along the main road.
+    let per = |d: f64| ((d * ad * total / 100.0).round()) as usize;
+    let same = Arc::new(centre.offset(-0.5 * hw));
+    let oncoming = Arc::new(centre.reversed().offset(-0.5 * hw));
+    for _ in 0..per(sp.cars_ahead_per_100m) {
+        let speed = sp.cruise * rng.gen_range(1.05..1.3) + 0.5;
+        b.add(
+            ObjectClass::Car,
+            car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
+            Motion::Path { path: same.clone(), s0: rng.gen_range(25.0..total), speed },
+        );
+    }
+    for _ in 0..per(sp.cars_oncoming_per_100m) {
+        b.add(
+            ObjectClass::Car,
+            car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
+            Motion::Path { path: oncoming.clone(), s0: rng.gen_range(0.0..total), speed: rng.gen_range(5.0..12.0) },
+        );
+    }
+    for _ in 0..per(sp.cyclists_per_100m) {
+        let dir_same = rng.gen_bool(0.5);
+        let off = -(hw - 0.6);
+        let path = if dir_same { centre.offset(off) } else { centre.reversed().offset(off) };
+        b.add(
+            ObjectClass::Cyclist,
+            cyclist_parts(),
+            Motion::Path { path: Arc::new(path), s0: rng.gen_range(0.0..total), speed: rng.gen_range(3.0..6.0) },
+        );
+    }
+    for _ in 0..per(sp.peds_per_100m) {
+        let s = rng.gen_range(0.0..total);
+        let speed = rng.gen_range(1.0..1.6);
+        if rng.gen_bool(0.25) {
+            // Crossing the road, starting after a wait.
+            let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            let (a, _) = along(&centre, s, side * (hw + 1.5));
+            let (c, _) = along(&centre, s + rng.gen_range(-2.0..2.0), -side * (hw + 1.5));
+            b.add(
+                ObjectClass::Pedestrian,
+                pedestrian_parts(),
+                Motion::Path { path: Arc::new(Path::line(a, c)), s0: rng.gen_range(-40.0..0.0), speed },
+            );
+        } else {
+            let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            let walk = centre.offset(side * (hw + 0.3 + 0.6 * sp.sidewalk.max(1.5)));
+            let path = if rng.gen_bool(0.5) { walk } else { walk.reversed() };
+            b.add(ObjectClass::Pedestrian, pedestrian_parts(), Motion::Path { path: Arc::new(path), s0: s, speed });
+        }
+    }
+
+    if b.objects.is_empty() {
+        return Err(SimError::EmptyScene { preset: preset.name().to_string() });
+    }
+    Ok(Scene::assemble(preset, seed, terrain, b.objects, roads, ego_route, sp.cruise))
+}
