@@ -147,11 +147,18 @@ impl SimConfig {
         if !(self.frame_rate_hz.is_finite() && self.frame_rate_hz >= 1.0 && self.frame_rate_hz <= 50.0) {
             return Err(SimError::config("frame_rate_hz", format!("must be in 1..50 Hz, got {}", self.frame_rate_hz)));
         }
-        if !(self.radar_time_offset_s.is_finite() && self.radar_time_offset_s >= 0.0 && self.radar_time_offset_s < 1.0) {
-            return Err(SimError::config("radar_time_offset_s", format!("must be in [0, 1) s, got {}", self.radar_time_offset_s)));
+        if !(self.radar_time_offset_s.is_finite() && self.radar_time_offset_s >= 0.0 && self.radar_time_offset_s < 1.0)
+        {
+            return Err(SimError::config(
+                "radar_time_offset_s",
+                format!("must be in [0, 1) s, got {}", self.radar_time_offset_s),
+            ));
         }
         if self.radar_time_offset_s + self.lidar.time_offset_s < 0.0 {
-            return Err(SimError::config("lidar.time_offset_s", "the first LiDAR sweep would precede the odometry (t < 0)"));
+            return Err(SimError::config(
+                "lidar.time_offset_s",
+                "the first LiDAR sweep would precede the odometry (t < 0)",
+            ));
         }
         for (f, m) in [("radar_mount", &self.radar_mount), ("lidar_mount", &self.lidar_mount)] {
             if !(m.position_m.iter().all(|v| v.is_finite()) && m.yaw_deg.is_finite()) {
@@ -168,7 +175,8 @@ impl SimConfig {
         self.extract.validate()?;
         self.radar.validate()?;
         let (limit, why) = Self::speed_limit(&sensor);
-        for (field, v) in [("ego.max_speed_mps", Some(self.ego.max_speed_mps)), ("ego.cruise_mps", self.ego.cruise_mps)] {
+        for (field, v) in [("ego.max_speed_mps", Some(self.ego.max_speed_mps)), ("ego.cruise_mps", self.ego.cruise_mps)]
+        {
             if let Some(v) = v {
                 if v > limit {
                     return Err(SimError::SpeedBeyondDoppler {

@@ -185,7 +185,8 @@ impl SimSource {
         let mut rng = ChaCha8Rng::seed_from_u64(hash3(self.config.seed, k as u64, 0x5CA7));
         let snap = self.scene.snapshot(t);
         let ego = self.trajectory.state_at(t);
-        self.stats = self.extractor.extract(&self.scene, &snap, &ego, &self.radar_extrinsic, &mut rng, &mut self.scatterers);
+        self.stats =
+            self.extractor.extract(&self.scene, &snap, &ego, &self.radar_extrinsic, &mut rng, &mut self.scatterers);
         &self.scatterers
     }
 
@@ -204,7 +205,12 @@ impl SimSource {
 
     /// Synthesize frame `k` into caller-owned buffers: the cube (or ADC frame) and, when the
     /// LiDAR is enabled, the sweep (see [`SimSource::last_lidar_points`]).
-    pub fn render_frame(&mut self, k: usize, cube: Option<&mut RdaCube>, adc: Option<&mut AdcFrame>) -> Result<(), SimError> {
+    pub fn render_frame(
+        &mut self,
+        k: usize,
+        cube: Option<&mut RdaCube>,
+        adc: Option<&mut AdcFrame>,
+    ) -> Result<(), SimError> {
         self.scatterers_at(k);
         let mut rng = ChaCha8Rng::seed_from_u64(hash3(self.config.seed, k as u64, 0x4ADA));
         if let Some(c) = cube {
@@ -246,7 +252,9 @@ impl FrameSource for SimSource {
             }
         };
         let lidar = match self.last_lidar_points() {
-            Some(points) => Some(LidarSweep { timestamp: self.lidar_time(k), cloud: PointCloud::new(points.to_vec())? }),
+            Some(points) => {
+                Some(LidarSweep { timestamp: self.lidar_time(k), cloud: PointCloud::new(points.to_vec())? })
+            }
             None => None,
         };
         self.next += 1;

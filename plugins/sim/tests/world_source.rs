@@ -1,0 +1,87 @@
+//! `SimSource` end to end: frames, timestamps, odometry, truth access, determinism, errors.
+
+use radar_ogm::source::{FrameSource, RadarData};
+use radar_ogm_sim::scatterer::ScattererKind;
+use radar_ogm_sim::scene::Preset;
+use radar_ogm_sim::{RadarLevel, SimConfig, SimError, SimSource};
+
+fn config(preset: Preset, frames: usize) -> SimConfig {
+    SimConfig { preset, frames, seed: 3, ..SimConfig::default() }
+}
+
+#[test]
+fn yields_cubes_lidar_and_odometry_for_every_preset() {
+    for preset in Preset::ALL {
+        let t0 = std::time::Instant::now();
+        let mut src = SimSource::new(config(preset, 2)).unwrap();
+        let (r, d, a) = src.geometry().cube_shape();
+        let f0 = src.next_frame().unwrap().unwrap();
+        let kinds = |k: ScattererKind| src.last_scatterers().iter().filter(|s| s.kind == k).count();
+        eprintln!(
+            "{:18} objects {:5} scatterers {:6} (static {} veg {} ground {} actor {} ghost {}) lidar {} in {:.2?}",
+            preset.name(),
+            src.scene().objects.len(),
+            src.last_scatterers().len(),
+            kinds(ScattererKind::Static),
+            kinds(ScattererKind::Vegetation),
+            kinds(ScattererKind::Ground),
+            kinds(ScattererKind::Actor),
+            kinds(ScattererKind::Ghost),
+            f0.lidar.as_ref().map(|l| l.cloud.len()).unwrap_or(0),
+            t0.elapsed()
+        );
+        match &f0.radar {
+            RadarData::Cube(c) => assert_eq!(c.dim(), (r, d, a)),
+            RadarData::Adc(_) => panic!("cube level is the default"),
+        }
+        let lidar = f0.lidar.as_ref().unwrap();
+        assert_eq!(src.last_lidar_truth().unwrap().len(), lidar.cloud.len());
+        assert!(lidar.timestamp > f0.timestamp, "LiDAR and radar timestamps differ");
+        let f1 = src.next_frame().unwrap().unwrap();
+        assert!((f1.timestamp - f0.timestamp - 0.1).abs() < 1e-12);
+        assert!(src.next_frame().unwrap().is_none());
+        let odo = src.odometry();
+        assert!(odo.contains(f1.timestamp) && odo.contains(lidar.timestamp));
+        assert!((odo.times()[1] - odo.times()[0] - 0.01).abs() < 1e-12, "odometry at 100 Hz");
+        assert!(src.last_scatterers().iter().any(|s| s.kind == ScattererKind::Ground));
+    }
+}
+
+#[test]
+fn adc_level_yields_adc_frames() {
+    let mut c = config(Preset::ParkingLot, 1);
+    c.radar_level = RadarLevel::Adc;
+    c.lidar.enabled = false;
+    let mut src = SimSource::new(c).unwrap();
+    let f = src.next_frame().unwrap().unwrap();
+    assert!(matches!(f.radar, RadarData::Adc(_)));
+    assert!(f.lidar.is_none() && src.last_lidar_truth().is_none());
+}
+
+#[test]
+fn bad_configs_are_typed_errors() {
+    let mut c = config(Preset::UrbanCanyon, 1);
+    c.geometry = "hexagonal".into();
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { field, .. }) if field == "geometry"));
+    let mut c = config(Preset::UrbanCanyon, 1);
+    c.frames = 0;
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { field, .. }) if field == "frames"));
+    let mut c = config(Preset::UrbanCanyon, 1);
+    c.geometry = "radelft".into();
+    c.ego.max_speed_mps = 40.0;
+    assert!(matches!(SimSource::new(c), Err(SimError::SpeedBeyondDoppler { .. })));
+    let mut c = config(Preset::UrbanCanyon, 1);
+    c.scene.object_density = 0.0;
+    c.scene.actor_density = 0.0;
+    assert!(matches!(SimSource::new(c), Err(SimError::EmptyScene { .. })));
+    let mut c = config(Preset::UrbanCanyon, 1);
+    c.lidar.columns = 0;
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { field, .. }) if field == "lidar.columns"));
+    let mut c = config(Preset::UrbanCanyon, 1);
+    c.radar_mount.position_m[2] = -1.0;
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { .. })));
+    let json = r#"{"geometry": "compact", "preset": "open-road", "frames": 3, "bogus": 1}"#;
+    assert!(serde_json::from_str::<SimConfig>(json).is_err());
+    let ok: SimConfig = serde_json::from_str(r#"{"geometry": "compact", "preset": "open-road", "frames": 3}"#).unwrap();
+    assert_eq!(ok.preset, Preset::OpenRoad);
+}
