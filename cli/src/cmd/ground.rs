@@ -1,10 +1,117 @@
 //! `radar-ogm ground`: Patchwork++ ground segmentation of LiDAR scans → per-point ground masks.
 
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use radar_ogm::labels::io::{read_lidar_scan, write_mask_npy};
+use radar_ogm::patchwork::{Patchwork, PatchworkMode, PatchworkParams};
+
 /// Patchwork++ ground segmentation of LiDAR scans → per-point ground masks.
+///
+/// Each SCAN is a KITTI `.bin` (float32 x, y, z, intensity) or an `.npy` (N, 3) or (N, 4)
+/// float32 in the LiDAR frame; each mask is a bool (N,) `.npy` in input order (true = ground).
+/// Scans are processed in the order given.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Input scans (`.bin` or `.npy`).
+    #[arg(long = "in", required = true, num_args = 1..)]
+    pub inputs: Vec<PathBuf>,
+    /// Output mask `.npy` (one scan) or a directory (masks named `<scan stem>.npy`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Initial sensor height above the ground, m (Patchwork++ default 1.723, KITTI).
+    #[arg(long)]
+    pub sensor_height: Option<f64>,
+    /// Keep the adaptive state across the scans (one segmenter for the sequence) instead of a
+    /// fresh segmenter per scan.
+    #[arg(long)]
+    pub sequential: bool,
+    /// Patchwork++ parameters as a JSON file (any subset of the fields).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Print the per-scan segmentation time (ms) and ground count.
+    #[arg(long)]
+    pub timing: bool,
+    /// Segment each scan this many times and report the median time (per-scan mode only;
+    /// used by `scripts/patchwork_agreement.py` to time the port).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+}
+
+fn output_paths(args: &Args) -> anyhow::Result<Vec<PathBuf>> {
+    let is_file = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+    if is_file {
+        if args.inputs.len() != 1 {
+            bail!(
+                "--out {} is a single .npy but {} scans were given; pass a directory",
+                args.out.display(),
+                args.inputs.len()
+            );
+        }
+        return Ok(vec![args.out.clone()]);
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating output directory {}", args.out.display()))?;
+    let mut names = std::collections::HashSet::new();
+    args.inputs
+        .iter()
+        .map(|p| {
+            let stem =
+                p.file_stem().and_then(|s| s.to_str()).with_context(|| format!("no file name in {}", p.display()))?;
+            if !names.insert(stem.to_string()) {
+                bail!("two inputs share the name `{stem}`; their masks would overwrite each other");
+            }
+            Ok(args.out.join(format!("{stem}.npy")))
+        })
+        .collect()
+}
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`radar-ogm ground` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut params = match &args.params {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str::<PatchworkParams>(&text).with_context(|| format!("parsing {}", p.display()))?
+        }
+        None => PatchworkParams::default(),
+    };
+    if let Some(h) = args.sensor_height {
+        params.sensor_height = h;
+    }
+    if args.repeat == 0 || (args.repeat > 1 && args.sequential) {
+        bail!("--repeat must be ≥ 1, and > 1 only without --sequential (repeats would change the adaptive state)");
+    }
+    let mode = if args.sequential { PatchworkMode::Sequential } else { PatchworkMode::PerSweep };
+    let mut pw = Patchwork::new(params, mode)?;
+    let outputs = output_paths(&args)?;
+    let mut mask = Vec::new();
+    for (input, output) in args.inputs.iter().zip(&outputs) {
+        segment_one(&mut pw, input, output, &mut mask, args.timing, args.repeat)?;
+    }
+    Ok(())
+}
+
+fn segment_one(
+    pw: &mut Patchwork,
+    input: &Path,
+    output: &Path,
+    mask: &mut Vec<bool>,
+    timing: bool,
+    repeat: usize,
+) -> anyhow::Result<()> {
+    let scan = read_lidar_scan(input)?;
+    let mut times = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let t = Instant::now();
+        pw.segment_into(&scan.points, scan.has_intensity, mask)
+            .with_context(|| format!("segmenting {}", input.display()))?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    let ms = times[times.len() / 2];
+    write_mask_npy(output, mask)?;
+    if timing {
+        println!("{}\t{} points\t{} ground\t{ms:.3} ms", input.display(), mask.len(), pw.report().ground);
+    }
+    Ok(())
 }

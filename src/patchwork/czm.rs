@@ -1,0 +1,173 @@
+//! The concentric zone model (CZM): horizontal range and azimuth → patch.
+//!
+//! Four zones with starts m₀, (7m₀+M)/8, (3m₀+M)/4, (m₀+M)/2 and outer edge M; each zone has
+//! its own ring and sector counts. Patches are numbered in processing order
+//! (zone → ring → sector), so a counting sort by patch id gives the traversal order.
+
+use std::f64::consts::PI;
+
+use super::params::PatchworkParams;
+
+/// Where a point falls in the zone model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PatchIndex {
+    /// Zone 0..4.
+    pub zone: usize,
+    /// Ring within the zone.
+    pub ring: usize,
+    /// Sector within the zone.
+    pub sector: usize,
+}
+
+/// The zone model built from the parameters once.
+#[derive(Clone, Debug)]
+pub struct ConcentricZoneModel {
+    min_range: f64,
+    max_range: f64,
+    /// Zone starts, m (horizontal range).
+    zone_starts: [f64; 4],
+    ring_sizes: [f64; 4],
+    sector_sizes: [f64; 4],
+    rings: [usize; 4],
+    sectors: [usize; 4],
+    /// First patch id of each zone.
+    patch_base: [usize; 4],
+    /// First concentric ring index of each zone.
+    ring_base: [usize; 4],
+    patches: usize,
+}
+
+impl ConcentricZoneModel {
+    /// Build from validated parameters (exactly four zones).
+    pub fn new(params: &PatchworkParams) -> Self {
+        let (m0, m) = (params.min_range, params.max_range);
+        let zone_starts = [m0, (7.0 * m0 + m) / 8.0, (3.0 * m0 + m) / 4.0, (m0 + m) / 2.0];
+        let ends = [zone_starts[1], zone_starts[2], zone_starts[3], m];
+        let mut rings = [0; 4];
+        let mut sectors = [0; 4];
+        let mut ring_sizes = [0.0; 4];
+        let mut sector_sizes = [0.0; 4];
+        let mut patch_base = [0; 4];
+        let mut ring_base = [0; 4];
+        let (mut p, mut r) = (0, 0);
+        for z in 0..4 {
+            rings[z] = params.num_rings_each_zone[z];
+            sectors[z] = params.num_sectors_each_zone[z];
+            ring_sizes[z] = (ends[z] - zone_starts[z]) / rings[z] as f64;
+            sector_sizes[z] = 2.0 * PI / sectors[z] as f64;
+            patch_base[z] = p;
+            ring_base[z] = r;
+            p += rings[z] * sectors[z];
+            r += rings[z];
+        }
+        ConcentricZoneModel {
+            min_range: m0,
+            max_range: m,
+            zone_starts,
+            ring_sizes,
+            sector_sizes,
+            rings,
+            sectors,
+            patch_base,
+            ring_base,
+            patches: p,
+        }
+    }
+
+    /// Total number of patches (504 at the defaults).
+    pub fn patch_count(&self) -> usize {
+        self.patches
+    }
+
+    /// Total number of concentric rings (14 at the defaults).
+    pub fn ring_count(&self) -> usize {
+        self.rings.iter().sum()
+    }
+
+    /// Zone starts, m.
+    pub fn zone_starts(&self) -> [f64; 4] {
+        self.zone_starts
+    }
+
+    /// Rings in zone `z`.
+    pub fn rings(&self, zone: usize) -> usize {
+        self.rings[zone]
+    }
+
+    /// Sectors in zone `z`.
+    pub fn sectors(&self, zone: usize) -> usize {
+        self.sectors[zone]
+    }
+
+    /// Patch id of (zone, ring, sector).
+    pub fn patch_id(&self, idx: PatchIndex) -> usize {
+        self.patch_base[idx.zone] + idx.ring * self.sectors[idx.zone] + idx.sector
+    }
+
+    /// Global concentric ring index of (zone, ring).
+    pub fn concentric_ring(&self, zone: usize, ring: usize) -> usize {
+        self.ring_base[zone] + ring
+    }
+
+    /// The patch of a point (LiDAR frame, m), or `None` outside min_range < r ≤ max_range.
+    ///
+    /// r = hypot(x, y) and θ = atan2(y, x) mapped into [0, 2π), both in double from the float
+    /// coordinates (as pypatchworkpp 1.4.1 does); zone tests use strict `<` against the next
+    /// zone start; ring and sector indices are truncated and capped at the last one.
+    #[inline]
+    pub fn locate(&self, x: f32, y: f32) -> Option<PatchIndex> {
+        let (x, y) = (x as f64, y as f64);
+        let r = x.hypot(y);
+        if !(r <= self.max_range && r > self.min_range) {
+            return None;
+        }
+        let mut theta = y.atan2(x);
+        if theta < 0.0 {
+            theta += 2.0 * PI;
+        }
+        let zone = if r < self.zone_starts[1] {
+            0
+        } else if r < self.zone_starts[2] {
+            1
+        } else if r < self.zone_starts[3] {
+            2
+        } else {
+            3
+        };
+        let ring = (((r - self.zone_starts[zone]) / self.ring_sizes[zone]) as usize).min(self.rings[zone] - 1);
+        let sector = ((theta / self.sector_sizes[zone]) as usize).min(self.sectors[zone] - 1);
+        Some(PatchIndex { zone, ring, sector })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_zone_edges_and_counts() {
+        let czm = ConcentricZoneModel::new(&PatchworkParams::default());
+        let s = czm.zone_starts();
+        assert!((s[1] - 12.3625).abs() < 1e-12 && (s[2] - 22.025).abs() < 1e-12 && (s[3] - 41.35).abs() < 1e-12);
+        assert_eq!(czm.patch_count(), 504);
+        assert_eq!(czm.ring_count(), 14);
+    }
+
+    #[test]
+    fn locate_boundaries() {
+        let czm = ConcentricZoneModel::new(&PatchworkParams::default());
+        assert_eq!(czm.locate(2.69, 0.0), None, "inside min_range");
+        assert!(czm.locate(2.71, 0.0).is_some());
+        assert_eq!(czm.locate(80.0, 0.0).map(|p| (p.zone, p.ring)), Some((3, 3)), "r = max_range is included");
+        assert_eq!(czm.locate(80.01, 0.0), None);
+        // θ = 0 is sector 0 (1.4.1: [0, 2π)).
+        assert_eq!(czm.locate(5.0, 0.0), Some(PatchIndex { zone: 0, ring: 0, sector: 0 }));
+        // Just below the x axis: the last sector.
+        assert_eq!(czm.locate(5.0, -1e-3).map(|p| p.sector), Some(15));
+        assert_eq!(czm.locate(12.3625, 0.0).map(|p| (p.zone, p.ring)), Some((1, 0)));
+        assert_eq!(czm.locate(-0.1, 8.0), Some(PatchIndex { zone: 0, ring: 1, sector: 4 }));
+        let id = czm.patch_id(PatchIndex { zone: 1, ring: 0, sector: 6 });
+        assert_eq!(id, 32 + 6);
+        assert_eq!(czm.concentric_ring(1, 1), 3);
+    }
+}
