@@ -438,3 +438,39 @@ fn extrinsic_from_source_moves_the_wall() {
     assert!(fr.get(g.nearest_azimuth_bin(14f64.to_radians()).unwrap()).is_some());
     assert!(fr.is_no_hit(g.nearest_azimuth_bin(-6f64.to_radians()).unwrap()));
 }
+
+#[test]
+fn scene_folder_round_trip_through_scene_reader() {
+    use radar_ogm::dataset::{pose_to_row, write_labels, SceneMeta, SceneReader, SceneWriter};
+    let g = PolarGeometry::compact();
+    let dir = match std::env::var("RADAR_OGM_KEEP_SCENE") {
+        Ok(d) => {
+            let _ = std::fs::remove_dir_all(&d);
+            std::path::PathBuf::from(d)
+        }
+        Err(_) => tempfile::tempdir().unwrap().keep(),
+    };
+    let mut meta = SceneMeta::new("labels-test", g.clone(), 3);
+    // Radar ← LiDAR = Rz(−7°): vehicle ← radar identity, vehicle ← LiDAR Rz(−7°).
+    meta.lidar_extrinsic = pose_to_row(&Isometry3::rotation(nalgebra::Vector3::z() * (-7f64).to_radians()));
+    let mut w = SceneWriter::create(&dir, meta).unwrap();
+    let (cloud, _) = road_and_wall();
+    for t in 0..3 {
+        w.push_frame(&RdaCube::zeros(&g), t as f64 * 0.1, &Isometry3::identity()).unwrap();
+        w.push_lidar(t, &LidarSweep { timestamp: t as f64 * 0.1, cloud: cloud.clone() }).unwrap();
+    }
+    w.finish().unwrap();
+    let mut reader = SceneReader::open(&dir).unwrap();
+    let params = LabelParams { extrinsic_from_source: true, ..Default::default() };
+    let mut lab = Labeler::new(params, g.clone()).unwrap();
+    let frs = lab.label_source(&mut reader).unwrap();
+    write_labels(&dir, &frs, &lab.valid_mask()).unwrap();
+    let back = SceneReader::open(&dir).unwrap();
+    assert_eq!(back.first_returns().unwrap(), frs);
+    assert_eq!(back.valid_mask().unwrap(), ValidMask::from_geometry(&g));
+    // The wall (LiDAR +7°) is on the radar boresight with this extrinsic.
+    assert!(frs[0].get(g.nearest_azimuth_bin(0.0).unwrap()).is_some());
+    if std::env::var("RADAR_OGM_KEEP_SCENE").is_err() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
