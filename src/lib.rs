@@ -42,9 +42,11 @@
 //! index of a column is R. See `DESIGN.md` for the full contract.
 #![deny(missing_docs)]
 
+pub mod accumulate;
 pub mod adc;
 pub mod convert;
 pub mod cube;
+pub mod dataset;
 pub mod error;
 pub mod estimator;
 pub mod first_return;
@@ -52,14 +54,17 @@ pub mod frontend;
 pub mod geometry;
 pub mod grid;
 pub mod ground;
+pub mod labels;
 pub mod metrics;
 pub mod odometry;
+pub mod patchwork;
 pub mod pointcloud;
 pub mod render;
 pub mod renderer;
 pub mod source;
 #[cfg(feature = "testkit")]
 pub mod testkit;
+pub mod warp;
 
 pub use adc::AdcFrame;
 pub use cube::RdaCube;
