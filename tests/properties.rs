@@ -220,3 +220,14 @@ fn first_return_strategy_covers_no_hit() {
     }
     assert!(hits > 0 && misses > 0, "{hits} hits, {misses} no-hits");
 }
+
+/// The conformance kit on a real plugin: the CFAR-ISM estimator built through the registry.
+#[test]
+fn cfar_ism_passes_the_conformance_suite() {
+    let geometry = PolarGeometry::compact();
+    let mut registry = radar_ogm::EstimatorRegistry::new();
+    radar_ogm_cfar::register(&mut registry);
+    let mut estimator = registry.build_from_json(r#"{"kind": "cfar-ism"}"#, &geometry).unwrap();
+    let report = radar_ogm::testkit::check_estimator(estimator.as_mut(), &geometry).unwrap_or_else(|f| panic!("{f}"));
+    assert_eq!(report.frames, 3);
+}
