@@ -30,7 +30,13 @@ const MAIN_LOBE_DB: f64 = 1.5;
 fn at(range: f64, az_deg: f64, el_deg: f64, v_radial: f64, rcs: f64, phase: f64) -> Scatterer {
     let (az, el) = (az_deg.to_radians(), el_deg.to_radians());
     let dir = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-    Scatterer { position: dir * range, velocity: dir * v_radial, rcs_m2: rcs, phase_rad: phase, kind: ScattererKind::Static }
+    Scatterer {
+        position: dir * range,
+        velocity: dir * v_radial,
+        rcs_m2: rcs,
+        phase_rad: phase,
+        kind: ScattererKind::Static,
+    }
 }
 
 /// Scenes per sensor: on-grid, off-grid, elevated, folded movers and static clutter seen from
@@ -38,7 +44,14 @@ fn at(range: f64, az_deg: f64, el_deg: f64, v_radial: f64, rcs: f64, phase: f64)
 /// (the TDMA hypothesis test picks one fold per cell).
 fn scenes(g: &PolarGeometry) -> Vec<(&'static str, Vec<Scatterer>)> {
     let v_amb = g.doppler_bin_mps() * (g.doppler_bins() / 2) as f64;
-    let on_grid = at(g.range_of(g.range_bins() / 4), g.azimuth_centres()[g.azimuth_bins() / 3].to_degrees(), 0.0, g.doppler_velocities()[g.doppler_bins() / 2 + 3], 1.0, 0.2);
+    let on_grid = at(
+        g.range_of(g.range_bins() / 4),
+        g.azimuth_centres()[g.azimuth_bins() / 3].to_degrees(),
+        0.0,
+        g.doppler_velocities()[g.doppler_bins() / 2 + 3],
+        1.0,
+        0.2,
+    );
     let off_grid = vec![
         at(7.37, 21.3, 0.0, 0.37 * v_amb, 3.0, 1.0),
         at(18.91, -33.7, 4.0, -0.61 * v_amb, 10.0, -0.4),
@@ -56,15 +69,18 @@ fn scenes(g: &PolarGeometry) -> Vec<(&'static str, Vec<Scatterer>)> {
 struct Outcome {
     worst_peak_db: f64,
     worst_lobe_db: f64,
+    /// Scatterers whose frontend peak column differs from the model's (by ≤ the tolerance).
+    shifted: usize,
 }
 
-fn compare(sensor: SensorConfig, frontend_params: FrontendParams) -> Outcome {
+fn compare(sensor: SensorConfig, frontend_params: FrontendParams, az_tolerance: usize) -> Outcome {
     let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
     let mut frontend = CascadeFrontend::new(sensor.clone(), frontend_params).unwrap();
     let g = model.geometry().clone();
     let (_, nd, na) = g.cube_shape();
     let mut worst_peak_db: f64 = 0.0;
     let mut worst_lobe_db: f64 = 0.0;
+    let mut shifted = 0;
     for (name, scene) in scenes(&g) {
         let mut cube = RdaCube::zeros(&g);
         model.synthesize_cube(&scene, &mut ChaCha8Rng::seed_from_u64(1), &mut cube).unwrap();
@@ -94,15 +110,28 @@ fn compare(sensor: SensorConfig, frontend_params: FrontendParams) -> Outcome {
                 }
             }
             assert_eq!(
-                (best_c.1, best_c.2, best_c.3),
-                (best_f.1, best_f.2, best_f.3),
+                (best_c.1, best_c.2),
+                (best_f.1, best_f.2),
                 "{} {name}: peak cell of the scatterer at {:.2} m, {:.1}°",
                 g.name(),
                 s.range_m(),
                 s.azimuth_rad().to_degrees()
             );
+            assert!(
+                best_c.3.abs_diff(best_f.3) <= az_tolerance,
+                "{} {name}: peak column {} vs frontend {} for the scatterer at {:.2} m, {:.1}°",
+                g.name(),
+                best_c.3,
+                best_f.3,
+                s.range_m(),
+                s.azimuth_rad().to_degrees()
+            );
+            if best_c.3 != best_f.3 {
+                shifted += 1;
+            }
             assert_eq!((best_c.1, best_c.2, best_c.3), (r0, d0, a0), "{} {name}: expected bins", g.name());
-            let diff = 20.0 * (best_c.0 as f64 / best_f.0 as f64).log10();
+            // Magnitudes compared at the model's peak cell.
+            let diff = 20.0 * (best_c.0 as f64 / f[[best_c.1, best_c.2, best_c.3]] as f64).log10();
             worst_peak_db = worst_peak_db.max(diff.abs());
             assert!(diff.abs() < PEAK_DB, "{} {name}: peak {} vs {} ({diff:.3} dB)", g.name(), best_c.0, best_f.0);
         }
@@ -115,29 +144,44 @@ fn compare(sensor: SensorConfig, frontend_params: FrontendParams) -> Outcome {
         }
         assert!(worst_lobe_db < MAIN_LOBE_DB, "{} {name}: main-lobe cells differ by {worst_lobe_db:.3} dB", g.name());
     }
-    Outcome { worst_peak_db, worst_lobe_db }
+    Outcome { worst_peak_db, worst_lobe_db, shifted }
 }
 
 #[test]
 fn cube_level_matches_adc_through_frontend_compact() {
-    for (label, params) in [
-        ("devkit TDMA index", FrontendParams::default()),
-        ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }),
+    // With the exact (0-based) TDMA step the peaks agree exactly. The devkit's 1-based step adds
+    // 2π/(N_tx·N_d) = 2π/96 rad per TX slot on compact: a slot-wise phase ramp across the
+    // 10-element ULA that biases the frontend's azimuth by ≈ 0.2 padded columns (0.03 native
+    // bins), enough to move an off-grid peak to the neighbouring column. The cube level
+    // models the exact correction, so there one column is tolerated.
+    for (label, params, az_tolerance) in [
+        ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }, 0),
+        ("devkit TDMA index", FrontendParams::default(), 1),
     ] {
-        let o = compare(SensorConfig::compact(), params);
-        println!("compact, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB", o.worst_peak_db, o.worst_lobe_db);
+        let o = compare(SensorConfig::compact(), params, az_tolerance);
+        println!(
+            "compact, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB, {} peaks one column off",
+            o.worst_peak_db, o.worst_lobe_db, o.shifted
+        );
     }
 }
 
+fn radelft_case(label: &str, params: FrontendParams) {
+    let o = compare(SensorConfig::radelft(), params, 0);
+    println!(
+        "radelft, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB, {} peaks one column off",
+        o.worst_peak_db, o.worst_lobe_db, o.shifted
+    );
+}
+
 #[test]
-fn cube_level_matches_adc_through_frontend_radelft() {
-    for (label, params) in [
-        ("devkit TDMA index", FrontendParams::default()),
-        ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }),
-    ] {
-        let o = compare(SensorConfig::radelft(), params);
-        println!("radelft, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB", o.worst_peak_db, o.worst_lobe_db);
-    }
+fn cube_level_matches_adc_through_frontend_radelft_devkit_tdma() {
+    radelft_case("devkit TDMA index", FrontendParams::default());
+}
+
+#[test]
+fn cube_level_matches_adc_through_frontend_radelft_exact_tdma() {
+    radelft_case("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() });
 }
 
 #[test]
