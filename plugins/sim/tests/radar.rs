@@ -317,3 +317,15 @@ fn invisible_scatterers_contribute_nothing() {
     let up = argmax(&cube_of(&mut model, &[at(10.0, 0.0, 20.0, Vector3::zeros(), 1.0)], 0)).0;
     assert!((20.0 * (up / flat).log10() + 6.02).abs() < 0.05, "{} dB at the half width", 20.0 * (up / flat).log10());
 }
+
+#[test]
+fn psf_truncation_level_is_reported_and_low() {
+    for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
+        let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+        let levels = model.psf_truncation_db();
+        println!("{}: truncation (range, Doppler, azimuth) {levels:.1?} dB", sensor.name);
+        for (axis, level) in ["range", "Doppler", "azimuth"].iter().zip(levels) {
+            assert!(level < -75.0, "{}: {axis} truncation at {level:.1} dB", sensor.name);
+        }
+    }
+}

@@ -96,7 +96,7 @@ impl RadarModel {
         let (nr_out, nd_out, na_out) = self.geometry.cube_shape();
         let cutoff = self.params.psf_noise_cutoff * self.cube_noise_std;
         let (rk, dk, ak) = (&self.range_kernel, &self.doppler_kernel, &self.azimuth_kernel);
-        let (lr, ld, la) = (2 * rk.h_cap() + 1, 2 * dk.h_cap() + 1, 2 * ak.h_cap() + 1);
+        let (lr, ld, la) = (rk.win_len(rk.h_cap()), dk.win_len(dk.h_cap()), ak.win_len(ak.h_cap()));
 
         // 1. Validate and project (sequential: cheap, and the error names the first bad one).
         let mut projections = std::mem::take(&mut self.plan.projections);
@@ -150,15 +150,15 @@ impl RadarModel {
                 let ha = ak.half_width(peak, cutoff);
                 let (r_star, d_star, a_star) = (rho.round() as i64, beta.round() as i64, alpha.round() as i64);
                 let r_lo = r_star - hr as i64;
-                fill_kernel(rk, r_lo, 2 * hr + 1, rho, kr);
-                fill_kernel(dk, d_star - hd as i64, 2 * hd + 1, beta, kd);
-                fill_kernel(ak, a_star - ha as i64, 2 * ha + 1, alpha, ka);
+                fill_kernel(rk, r_lo, rk.win_len(hr), rho, kr);
+                fill_kernel(dk, d_star - hd as i64, dk.win_len(hd), beta, kd);
+                fill_kernel(ak, a_star - ha as i64, ak.win_len(ha), alpha, ka);
                 *prep = Prepared {
                     amp: Complex32::new(amp.re as f32, amp.im as f32),
                     peak_rest_rd: (amp_abs * hd0 * ha0) as f32,
                     peak_rest_a: (amp_abs * ha0) as f32,
                     r_lo,
-                    r_len: (2 * hr + 1) as u32,
+                    r_len: rk.win_len(hr) as u32,
                     d_star,
                     hd: hd as u32,
                     a_star,
@@ -215,7 +215,7 @@ impl RadarModel {
                     let hd = dk.half_width(p.peak_rest_rd as f64 * kr_abs, cutoff32).min(p.hd as usize);
                     let kd_row = &plan.doppler_k[s * ld + (p.hd as usize - hd)..];
                     let ka_all = &plan.azimuth_k[s * la..];
-                    cyclic_runs(p.d_star - hd as i64, 2 * hd + 1, n_doppler, nd_out, |b0, off, l| {
+                    cyclic_runs(p.d_star - hd as i64, dk.win_len(hd), n_doppler, nd_out, |b0, off, l| {
                         for i in 0..l {
                             let kdv = kd_row[off + i];
                             let c2 = base * kdv;
@@ -223,7 +223,7 @@ impl RadarModel {
                             let ha = ak.half_width(local, cutoff32).min(p.ha as usize);
                             let ka_row = &ka_all[(p.ha as usize - ha)..];
                             let acc_row = &mut scratch[(b0 + i) * na_out..(b0 + i + 1) * na_out];
-                            cyclic_runs(p.a_star - ha as i64, 2 * ha + 1, n_azimuth, na_out, |a0, aoff, al| {
+                            cyclic_runs(p.a_star - ha as i64, ak.win_len(ha), n_azimuth, na_out, |a0, aoff, al| {
                                 for (acc, k) in acc_row[a0..a0 + al].iter_mut().zip(&ka_row[aoff..aoff + al]) {
                                     *acc += c2 * k;
                                 }
@@ -279,9 +279,9 @@ impl RadarModel {
             let (hr, hd, ha) = (rk.h_cap(), dk.h_cap(), ak.h_cap());
             let (r_lo, d_lo, a_lo) =
                 (rho.round() as i64 - hr as i64, beta.round() as i64 - hd as i64, alpha.round() as i64 - ha as i64);
-            let mut kr = vec![Complex32::default(); 2 * hr + 1];
-            let mut kd = vec![Complex32::default(); 2 * hd + 1];
-            let mut ka = vec![Complex32::default(); 2 * ha + 1];
+            let mut kr = vec![Complex32::default(); rk.win_len(hr)];
+            let mut kd = vec![Complex32::default(); dk.win_len(hd)];
+            let mut ka = vec![Complex32::default(); ak.win_len(ha)];
             fill_kernel(rk, r_lo, kr.len(), rho, &mut kr);
             fill_kernel(dk, d_lo, kd.len(), beta, &mut kd);
             fill_kernel(ak, a_lo, ka.len(), alpha, &mut ka);

@@ -48,7 +48,8 @@ impl AxisKernel {
     pub(crate) fn new(m: usize, n_fft: usize, max_half_width_native: usize) -> Self {
         let mf = m as f64;
         let native = n_fft as f64 / mf;
-        let h_cap = ((max_half_width_native as f64 * native).ceil() as usize).min((n_fft - 1) / 2);
+        // A half-width of N/2 covers the whole period (the window is clamped to N positions).
+        let h_cap = ((max_half_width_native as f64 * native).ceil() as usize).min(n_fft / 2);
         let mut k =
             AxisKernel { m: mf, n_fft, omega0: 2.0 * PI / (mf - 1.0), peak: 0.5 * (mf - 1.0), tail: vec![], h_cap };
         // Sample |H| finely over half a period (H is even and periodic) and take suffix maxima.
@@ -62,6 +63,9 @@ impl AxisKernel {
         }
         k.tail = (0..=h_cap)
             .map(|h| {
+                if 2 * h + 1 >= n_fft {
+                    return 0.0; // the window holds every lattice position
+                }
                 let start = ((h as f64 + 0.5) * per_bin as f64).floor() as usize;
                 // Widen by the sampling step: the true maximum may sit between samples.
                 suffix[start.saturating_sub(1).min(samples.len())] * 1.01
@@ -95,6 +99,12 @@ impl AxisKernel {
     /// FFT size.
     pub(crate) fn n_fft(&self) -> usize {
         self.n_fft
+    }
+
+    /// Number of lattice positions of a window of half-width `h`: 2h + 1, at most one period.
+    #[inline]
+    pub(crate) fn win_len(&self, h: usize) -> usize {
+        (2 * h + 1).min(self.n_fft)
     }
 
     /// Largest half-width (FFT bins).
