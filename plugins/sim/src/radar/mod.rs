@@ -69,15 +69,23 @@
 //! Range and azimuth are cyclic over their FFT sizes before the crop, as the DFT is.
 //!
 //! **TDMA.** The cube modelled is the one the frontend produces **with TDMA correction on and
-//! the right hypothesis**: the per-slot phase (2v/λ)·s·T_c is removed, so the azimuth PSF is
-//! centred on the true azimuth. The chain corrects with the Doppler-bin centre rather than
-//! the exact velocity (and RaDelft's 1-based Δφ quirk, radelft.md §3); that residual,
-//! ≤ 2π·1.5·s/(N_tx·N_d) rad per slot, is ignored (≤ 0.05 rad on RaDelft's ULA slots, far below
-//! 0.1 dB on the peak). Wrong hypotheses at low SNR are not modelled.
+//! the right hypothesis**: the per-slot phase (2v/λ)·s·T_c is removed exactly, so the azimuth
+//! PSF is centred on the true azimuth. The chain corrects with the Doppler-bin centre rather
+//! than the exact velocity, and by default with RaDelft's 1-based Δφ index (radelft.md §3: an
+//! extra 2π/(N_tx·N_d) rad per slot even at zero Doppler). Those residuals are not modelled.
+//! Measured in `tests/sim_frontend_agreement.rs` (noise-free, same scatterers, ADC level
+//! through `CascadeFrontend`): RaDelft peaks agree in cell exactly and within 0.002 dB (cells
+//! within 20 dB of the strongest peak within 0.4 dB); compact with the exact 0-based step
+//! within 0.004 dB (0.73 dB on main-lobe cells); compact with the devkit index (N_tx·N_d is
+//! only 96 there, so the offset is a 2π/96-per-slot ramp across the 10-element ULA) shifts
+//! the frontend's azimuth by ≈ 0.2 padded columns: 2 of 10 off-grid peaks land one column
+//! over, magnitudes within 0.03 dB. Wrong hypotheses at low SNR are not modelled.
 //!
 //! **Truncation.** A scatterer's PSF is evaluated only where it matters: per axis at most
-//! `psf_max_half_width_bins` native bins (default 16: left-out level ≤ −80 dB, reported by
-//! [`RadarModel::psf_truncation_db`]), and narrower where the envelope falls below
+//! `psf_max_half_width_bins` native bins (default 16: the left-out level, reported by
+//! [`RadarModel::psf_truncation_db`], is −82.9 dB on every RaDelft axis and on compact's range
+//! axis; compact's Doppler and azimuth windows then span the whole FFT, nothing is left out),
+//! and narrower where the envelope falls below
 //! `psf_noise_cutoff` × the cube noise std (default 0.1, i.e. 20 dB below the noise): the
 //! Doppler window is chosen per range row and the azimuth window per (row, Doppler) pair from
 //! the exact local amplitude, so the evaluated region is the "+"-shaped support of the
@@ -94,9 +102,16 @@
 //! # ADC level
 //! [`RadarModel::synthesize_adc`] writes the exact beat signal above for every TX slot, RX,
 //! loop and sample: separable per-axis phasors (one `exp` per sample index, loop and channel,
-//! not per sample) combined by outer products, plus complex Gaussian noise. Run through the
-//! frontend it gives the cube-level output to the precision stated in
-//! `tests/sim_frontend_agreement.rs` and `plugins/sim/tests/radar_psf.rs`.
+//! not per sample) combined by outer products, plus complex Gaussian noise (ChaCha8 streams per
+//! sample index). Through a direct-DFT chain with the ideal TDMA correction it equals the
+//! cube-level complex cube to < 1e-4 of the peak (`plugins/sim/tests/radar_psf.rs`); through
+//! the frontend, see "TDMA" above. Its noise through the frontend has the cube model's floor
+//! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
+//!
+//! # Cost (criterion `benches/radar.rs`, release, 2 shared cores)
+//! Street-scene-like scatterer sets: radelft 2 000 scatterers ≈ 180 ms/frame (≈ 5.6 frames/s),
+//! 10 000 ≈ 450 ms, noise alone ≈ 100 ms; compact 500 ≈ 4.6 ms (≈ 220 frames/s), noise alone
+//! ≈ 1.1 ms.
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the

@@ -154,10 +154,9 @@ impl RadarModel {
     }
 
     /// The largest PSF value left out by the truncation cap, relative to the peak, in dB, for
-    /// the (range, Doppler, azimuth) axes.
+    /// the (range, Doppler, azimuth) axes; −∞ where the window spans the whole FFT period.
     pub fn psf_truncation_db(&self) -> [f64; 3] {
-        [&self.range_kernel, &self.doppler_kernel, &self.azimuth_kernel]
-            .map(|k| 20.0 * k.cap_level().max(1e-300).log10())
+        [&self.range_kernel, &self.doppler_kernel, &self.azimuth_kernel].map(|k| 20.0 * k.cap_level().log10())
     }
 
     fn adc_amplitude(&self, rcs_m2: f64, range_m: f64, gain: f64) -> f64 {
