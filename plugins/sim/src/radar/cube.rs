@@ -74,10 +74,7 @@ thread_local! {
 
 /// Fill `out` with the kernel over `len` lattice positions from `lo` around the tone at `c`.
 fn fill_kernel(kernel: &AxisKernel, lo: i64, len: usize, c: f64, out: &mut [Complex32]) {
-    for (i, o) in out.iter_mut().take(len).enumerate() {
-        let v = kernel.value((lo + i as i64) as f64 - c);
-        *o = Complex32::new(v.re as f32, v.im as f32);
-    }
+    kernel.fill(lo, len, c, out);
 }
 
 impl RadarModel {

@@ -91,6 +91,44 @@ impl AxisKernel {
         Complex64::from_polar(h, -0.5 * w * (self.m - 1.0))
     }
 
+    /// Write W at the lattice positions lo, lo+1, …, lo+len−1 for a tone at `c` (FFT bins)
+    /// into `out[..len]`, as f32. The angles ω/2, Mω/2 and ω(M−1)/2 advance by fixed steps
+    /// from one position to the next, so the trigonometry is done by rotating three unit
+    /// phasors (re-anchored exactly at every position whose Dirichlet denominators come near
+    /// a pole); `value` is the exact reference.
+    pub(crate) fn fill(&self, lo: i64, len: usize, c: f64, out: &mut [num_complex::Complex32]) {
+        let n = self.n_fft as f64;
+        let m = self.m;
+        let step = 2.0 * PI / n; // ω step per lattice position
+        let x0 = lo as f64 - c;
+        let w0 = step * x0;
+        // Running phasors: a = e^{jω/2}, b = e^{jMω/2}, p = e^{−jω(M−1)/2}.
+        let mut a = Complex64::from_polar(1.0, 0.5 * w0);
+        let mut b = Complex64::from_polar(1.0, 0.5 * m * w0);
+        let mut p = Complex64::from_polar(1.0, -0.5 * (m - 1.0) * w0);
+        let (da, db, dp) = (
+            Complex64::from_polar(1.0, 0.5 * step),
+            Complex64::from_polar(1.0, 0.5 * m * step),
+            Complex64::from_polar(1.0, -0.5 * (m - 1.0) * step),
+        );
+        // Shifts by ±ω₀ of the Dirichlet arguments.
+        let (ha, hb) =
+            (Complex64::from_polar(1.0, 0.5 * self.omega0), Complex64::from_polar(1.0, 0.5 * m * self.omega0));
+        for (i, o) in out.iter_mut().take(len).enumerate() {
+            let (s0, sp, sm) = (a.im, (a * ha).im, (a * ha.conj()).im);
+            let v = if s0.abs() < 1e-6 || sp.abs() < 1e-6 || sm.abs() < 1e-6 {
+                self.value(x0 + i as f64)
+            } else {
+                let h = 0.5 * b.im / s0 + 0.25 * (b * hb.conj()).im / sm + 0.25 * (b * hb).im / sp;
+                p * h
+            };
+            *o = num_complex::Complex32::new(v.re as f32, v.im as f32);
+            a *= da;
+            b *= db;
+            p *= dp;
+        }
+    }
+
     /// H(0) = Σw.
     pub(crate) fn peak(&self) -> f64 {
         self.peak
@@ -177,6 +215,17 @@ mod tests {
                 let x = -(n as f64) * 0.6 + i as f64 * n as f64 * 1.2 / 199.0 + 0.013;
                 let (a, b) = (k.value(x), direct(m, n, x));
                 assert!((a - b).norm() < 1e-9 * k.peak().max(1.0), "m {m} n {n} x {x}: {a} vs {b}");
+            }
+            // The rotating-phasor fill agrees with the exact value.
+            let mut out = vec![num_complex::Complex32::default(); 97];
+            for c in [0.0, 0.37, -5.5, 123.25] {
+                let lo = (c as f64).round() as i64 - 48;
+                k.fill(lo, 97.min(n), c, &mut out);
+                for (i, o) in out.iter().take(97.min(n)).enumerate() {
+                    let e = k.value((lo + i as i64) as f64 - c);
+                    let d = ((o.re as f64 - e.re).powi(2) + (o.im as f64 - e.im).powi(2)).sqrt();
+                    assert!(d < 1e-6 * k.peak() + 1e-6 * e.norm(), "fill m {m} n {n} c {c} i {i}: {o} vs {e}");
+                }
             }
             // Exactly on a pole of the Dirichlet terms.
             for x in [0.0, n as f64 / (m as f64 - 1.0), 1.0] {
