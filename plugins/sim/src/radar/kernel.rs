@@ -218,7 +218,7 @@ mod tests {
             }
             // The rotating-phasor fill agrees with the exact value.
             let mut out = vec![num_complex::Complex32::default(); 97];
-            for c in [0.0, 0.37, -5.5, 123.25] {
+            for c in [0.0f64, 0.37, -5.5, 123.25] {
                 let lo = c.round() as i64 - 48;
                 k.fill(lo, 97.min(n), c, &mut out);
                 for (i, o) in out.iter().take(97.min(n)).enumerate() {
