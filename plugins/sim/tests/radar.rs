@@ -329,3 +329,21 @@ fn psf_truncation_level_is_reported_and_low() {
         }
     }
 }
+
+#[test]
+fn model_can_live_in_a_frame_source() {
+    // The world's FrameSource holds a RadarModel and may be sent across threads.
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<RadarModel>();
+    send_sync::<RadarModelParams>();
+    // The model is reusable across frames and across scatterer counts without reallocation
+    // errors: a large frame after a small one and back.
+    let mut model = RadarModel::new(SensorConfig::compact(), RadarModelParams::default()).unwrap();
+    let many: Vec<Scatterer> = (0..300)
+        .map(|i| at(2.0 + 0.15 * i as f64, -65.0 + 0.43 * i as f64, 0.0, Vector3::new(-3.0, 0.0, 0.0), 1.0))
+        .collect();
+    let a = cube_of(&mut model, &many[..3], 1);
+    let _ = cube_of(&mut model, &many, 1);
+    let b = cube_of(&mut model, &many[..3], 1);
+    assert_eq!(a.as_slice(), b.as_slice());
+}
