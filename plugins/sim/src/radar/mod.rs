@@ -108,10 +108,12 @@
 //! the frontend, see "TDMA" above. Its noise through the frontend has the cube model's floor
 //! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
 //!
-//! # Cost (criterion `benches/radar.rs`, release, 2 shared cores)
-//! Street-scene-like scatterer sets: radelft 2 000 scatterers ≈ 180 ms/frame (≈ 5.6 frames/s),
-//! 10 000 ≈ 450 ms, noise alone ≈ 100 ms; compact 500 ≈ 4.6 ms (≈ 220 frames/s), noise alone
-//! ≈ 1.1 ms.
+//! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
+//! Street-scene-like scatterer sets (road clutter, facades, parked cars, poles, two moving
+//! cars; ego 10 m/s), two runs under a machine load of 10–13: radelft 2 000 scatterers
+//! 179–222 ms/frame (4.5–5.6 frames/s), 10 000 scatterers 451–489 ms (≈ 2 frames/s), noise
+//! alone 104–157 ms; compact 500 scatterers 3.1–4.6 ms (220–330 frames/s), 2 000 scatterers
+//! 22–29 ms, noise alone 1.1–2.2 ms.
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the
@@ -125,6 +127,11 @@
 //!   FFT bins 3..130 kept (1.2–52 m); 32 loops at T_c = 40 µs, 32 Doppler bins of ≈ 0.51 m/s
 //!   (±8.2 m/s); TX at 0, 3, 6 and RX at 0..3 (d = 0.5 λ): a 10-element ULA, 68-point azimuth
 //!   FFT, columns 2..65 (+70.2° … −65.7°). Cube 128 × 32 × 64.
+//!
+//! The frontend (`radar-ogm-frontend`) processes ADC frames of either sensor from the same
+//! `SensorConfig`, so `synthesize_adc` output for `compact` goes through
+//! `CascadeFrontend::new(SensorConfig::compact(), …)` unchanged (its TDMA test has the two
+//! overlapping pairs of TX slots 0/1 and 1/2 at positions 3 and 6).
 
 mod adc;
 mod cube;
