@@ -40,11 +40,20 @@ use crate::params::FrontendParams;
 /// `range_spectra` reads whole cache lines.
 const RANGE_TILE: usize = 4;
 
-/// Index of the unshifted FFT bin that `fftshift` moves to position `j` (numpy's convention,
-/// zero frequency at ⌊n/2⌋).
-#[inline]
-fn unshift(j: usize, n: usize) -> usize {
-    (j + n - n / 2) % n
+/// Window coefficients w[k] / scale, modulated by e^{j2π⌊N/2⌋k/N}: the N-point DFT of the
+/// modulated input is the fftshifted DFT of the plain one (X[b − ⌊N/2⌋] at b), for any N, so
+/// the spectra come out in shifted order and no shift or index table is needed afterwards.
+fn shifting_window(window: &[f64], n: usize, scale: f64) -> Vec<Complex32> {
+    let half = (n / 2) as u64;
+    window
+        .iter()
+        .enumerate()
+        .map(|(k, &w)| {
+            // Reduce the phase index exactly in integers before the trig call.
+            let phase = 2.0 * PI * ((half * k as u64) % n as u64) as f64 / n as f64;
+            Complex32::new((w * phase.cos() / scale) as f32, (w * phase.sin() / scale) as f32)
+        })
+        .collect()
 }
 
 /// Ceiling of a / b for b > 0.
@@ -72,6 +81,11 @@ pub struct TdmaPlan {
     base_phase: Vec<f64>,
     /// x + q per shifted Doppler bin (the numerator offset of Δφ).
     offset: Vec<f64>,
+    /// base_phase·(−T/2π) + T + 2.5 per bin, f32: the rounding argument's constant part,
+    /// offset so that it is positive and a truncating cast is a floor.
+    vote_base: Vec<f32>,
+    /// (k − T − 2) mod T for k = 0..3T+6.
+    residue: Vec<usize>,
 }
 
 impl TdmaPlan {
@@ -90,7 +104,10 @@ impl TdmaPlan {
             offset.push(x as f64 + q);
             base_phase.push(2.0 * PI * (x as f64 + q + (d * m_min) as f64) / (t * d) as f64);
         }
-        TdmaPlan { tx_slots, doppler_bins, fold_min, base_phase, offset }
+        let scale = -(tx_slots as f64) / (2.0 * PI);
+        let vote_base = base_phase.iter().map(|b| (b * scale + t as f64 + 2.5) as f32).collect();
+        let residue = (0..3 * t + 6).map(|k| (k - t - 2).rem_euclid(t) as usize).collect();
+        TdmaPlan { tx_slots, doppler_bins, fold_min, base_phase, offset, vote_base, residue }
     }
 
     /// Number of hypotheses (= TX slots).
@@ -123,10 +140,87 @@ impl TdmaPlan {
     /// differently from the devkit's "first minimum".
     #[inline]
     pub fn nearest_hypothesis(&self, sum: Complex32, b0: usize) -> usize {
-        let t = self.tx_slots as f64;
-        let angle = (sum.im as f64).atan2(sum.re as f64) + self.base_phase[b0];
-        let k = (-angle * t / (2.0 * PI)).round() as i64;
-        k.rem_euclid(self.tx_slots as i64) as usize
+        let t = self.tx_slots as i64;
+        let scale = -(self.tx_slots as f64) / (2.0 * PI);
+        // Fast path: a polynomial atan2 (|error| < 2e-5 rad); if the rounding is within a
+        // safe margin of a half-integer, redo it with the exact atan2 so the choice is the
+        // exact one. f lies in about [−T − 1, T + 1], so the offset makes the truncating cast
+        // a floor (no libm round/floor calls).
+        const OFFSET: f64 = 1024.0;
+        let f = (fast_atan2(sum.im, sum.re) as f64 + self.base_phase[b0]) * scale;
+        let shifted = f + OFFSET + 0.5;
+        let mut k = shifted as i64;
+        let frac = shifted - k as f64; // 0 or 1 ↔ f exactly halfway between two hypotheses
+        if !(1e-3..=1.0 - 1e-3).contains(&frac) {
+            let exact = (((sum.im as f64).atan2(sum.re as f64) + self.base_phase[b0]) * scale) + OFFSET + 0.5;
+            k = exact.floor() as i64;
+        }
+        let mut h = k - OFFSET as i64;
+        while h < 0 {
+            h += t;
+        }
+        while h >= t {
+            h -= t;
+        }
+        h as usize
+    }
+}
+
+impl TdmaPlan {
+    /// One step of the majority vote for every Doppler bin of a row: `sums[b0]` is the
+    /// cumulative overlap sum Σ_{p≤n} x_A·conj(x_B) at shifted bin b0; adds one vote to the
+    /// nearest hypothesis (as [`nearest_hypothesis`](Self::nearest_hypothesis)) in
+    /// `votes[b0·T + h]`. `arg` is scratch of length D. The first loop is branch-free and
+    /// vectorises; the exact atan2 runs only within 1e-3 of a half-way point.
+    pub fn vote(&self, sums: &[Complex32], votes: &mut [u16], arg: &mut [f32]) {
+        let t = self.tx_slots;
+        let scale = -(t as f32) / std::f32::consts::TAU;
+        for ((a, s), base) in arg.iter_mut().zip(sums).zip(&self.vote_base) {
+            *a = fast_atan2(s.im, s.re) * scale + base;
+        }
+        for (b0, (&a, s)) in arg.iter().zip(sums).enumerate() {
+            let mut k = a as usize;
+            let frac = a - k as f32;
+            if !(1e-3..=1.0 - 1e-3).contains(&frac) {
+                let exact = ((s.im as f64).atan2(s.re as f64) + self.base_phase[b0]) * (-(t as f64) / (2.0 * PI))
+                    + t as f64
+                    + 2.5;
+                k = exact.floor().max(0.0) as usize;
+            }
+            let h = self.residue[k.min(self.residue.len() - 1)];
+            votes[b0 * t + h] += 1;
+        }
+    }
+}
+
+/// atan2 to about 1e-5 rad (octant reduction and an odd polynomial on [0, 1]); returns 0 for
+/// (0, 0) like the exact function with +0.
+#[inline]
+fn fast_atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = (ax.min(ay), ax.max(ay));
+    // Written with selects only, so that loops over it vectorise.
+    let a = if hi > 0.0 { lo / hi } else { 0.0 };
+    let s = a * a;
+    // Abramowitz & Stegun 4.4.49 on [0, 1] (|error| ≤ 1e-5 rad).
+    let r = ((((0.0208351 * s - 0.085133) * s + 0.180141) * s - 0.3302995) * s + 0.999866) * a;
+    let r = if ay > ax { FRAC_PI_2 - r } else { r };
+    let r = if x < 0.0 { PI - r } else { r };
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+/// A raw pointer shared by the range-stage tasks, each writing its own disjoint runs.
+struct SharedMut(*mut Complex32);
+// SAFETY: only used for writes to disjoint regions (see `range_stage`).
+unsafe impl Sync for SharedMut {}
+impl SharedMut {
+    fn get(&self) -> *mut Complex32 {
+        self.0
     }
 }
 
@@ -138,7 +232,7 @@ struct RangeScratch {
 
 /// Per-worker scratch of the fused Doppler / TDMA / azimuth stage.
 struct TileScratch {
-    /// [r][c][d] range–Doppler spectra of the tile (Doppler unshifted).
+    /// [r][c][d] range–Doppler spectra of the tile (Doppler already fftshifted).
     doppler: Vec<Complex32>,
     doppler_fft: Vec<Complex32>,
     /// [d][element] azimuth lines.
@@ -147,6 +241,8 @@ struct TileScratch {
     /// Cumulative overlap sums per (shifted) Doppler bin.
     overlap_sum: Vec<Complex32>,
     /// Votes [d][h].
+    /// Per-bin rounding argument of the hypothesis search.
+    hypothesis: Vec<f32>,
     votes: Vec<u16>,
     /// Phase correction [d][slot].
     correction: Vec<Complex32>,
@@ -173,10 +269,10 @@ pub struct CascadeFrontend {
     azimuth_fft: Arc<dyn Fft<f32>>,
     /// w_r[n] / N_range, length samples_per_chirp.
     range_window: Vec<f32>,
-    /// w_d[l] / N_doppler, length chirp_loops.
-    doppler_window: Vec<f32>,
-    /// w_az[e], length ULA.
-    azimuth_window: Vec<f32>,
+    /// w_d[l] / N_doppler · e^{j2π⌊D/2⌋l/D}, length chirp_loops (see `shifting_window`).
+    doppler_window: Vec<Complex32>,
+    /// w_az[e] · e^{j2π⌊N_az/2⌋e/N_az}, length ULA.
+    azimuth_window: Vec<Complex32>,
     /// Channel ids that go through the range and Doppler FFTs.
     used: Vec<usize>,
     /// ULA element e → index into `used`, in position order.
@@ -186,7 +282,8 @@ pub struct CascadeFrontend {
     /// Overlap pairs (slot k, slot k+1) as indices into `used`.
     pairs: Vec<(usize, usize)>,
     tdma: TdmaPlan,
-    /// [loop][c][range row] range spectra (cropped, scaled).
+    /// Range spectra (cropped, scaled), tile-major: [range tile][loop][c][row in tile], so
+    /// that each stage-2 task reads one contiguous block.
     range_spectra: Vec<Complex32>,
     /// (R, D) devkit `dopplerFold` of the last frame.
     fold: Array2<i16>,
@@ -250,8 +347,9 @@ impl CascadeFrontend {
         let range_window =
             params.range_window.coefficients(sensor.samples_per_chirp).iter().map(|w| (w / nr) as f32).collect();
         let doppler_window =
-            params.doppler_window.coefficients(sensor.chirp_loops).iter().map(|w| (w / nd) as f32).collect();
-        let azimuth_window = params.azimuth_window.coefficients(ula.len()).iter().map(|&w| w as f32).collect();
+            shifting_window(&params.doppler_window.coefficients(sensor.chirp_loops), sensor.doppler_fft_size, nd);
+        let azimuth_window =
+            shifting_window(&params.azimuth_window.coefficients(ula.len()), sensor.azimuth_fft_size, 1.0);
 
         let tdma = TdmaPlan::new(sensor.tx_slots(), sensor.doppler_fft_size, params.tdma_devkit_index_offset);
         let (r_bins, d_bins, _) = geometry.cube_shape();
@@ -275,12 +373,13 @@ impl CascadeFrontend {
                     azimuth_fft: vec![zero; azimuth_fft.get_inplace_scratch_len()],
                     overlap_sum: vec![zero; sensor.doppler_fft_size],
                     votes: vec![0; sensor.doppler_fft_size * sensor.tx_slots()],
+                    hypothesis: vec![0.0; sensor.doppler_fft_size],
                     correction: vec![Complex32::new(1.0, 0.0); sensor.doppler_fft_size * sensor.tx_slots()],
                 })
             })
             .collect();
         Ok(CascadeFrontend {
-            range_spectra: vec![zero; sensor.chirp_loops * c * r_bins],
+            range_spectra: vec![zero; r_bins.div_ceil(RANGE_TILE) * RANGE_TILE * sensor.chirp_loops * c],
             fold: Array2::zeros((r_bins, d_bins)),
             sensor,
             params,
@@ -405,29 +504,49 @@ impl CascadeFrontend {
         let crop = self.sensor.range_crop;
         let c_used = self.used.len();
         let (used, window, fft, pool) = (&self.used, &self.range_window, &self.range_fft, &self.range_pool);
-        self.range_spectra
-            .par_chunks_mut(c_used * crop.len)
-            .enumerate()
-            .map(|(l, dst)| {
+        let n_tiles = crop.len.div_ceil(RANGE_TILE);
+        debug_assert_eq!(self.range_spectra.len(), n_tiles * n_loops * c_used * RANGE_TILE);
+        let spectra = SharedMut(self.range_spectra.as_mut_ptr());
+        let spectra = &spectra;
+        (0..n_loops)
+            .into_par_iter()
+            .map(|l| {
                 let mut guard = lock(pool);
                 let RangeScratch { lines, fft: fft_scratch } = &mut *guard;
                 let mut finite = true;
-                for n in 0..n_samples {
-                    let row = &samples[(n * n_loops + l) * n_channels..(n * n_loops + l + 1) * n_channels];
-                    let w = window[n];
+                // Blocked transpose (N × C slab → C lines): a block of sample rows stays in L1
+                // while each line receives a run of consecutive samples.
+                const BLOCK: usize = 16;
+                for n0 in (0..n_samples).step_by(BLOCK) {
+                    let n1 = (n0 + BLOCK).min(n_samples);
                     for (c, &v) in used.iter().enumerate() {
-                        let x = row[v];
-                        finite &= x.re.is_finite() & x.im.is_finite();
-                        lines[c * nr + n] = x * w;
+                        let line = &mut lines[c * nr + n0..c * nr + n1];
+                        for (k, y) in line.iter_mut().enumerate() {
+                            let n = n0 + k;
+                            let x = samples[(n * n_loops + l) * n_channels + v];
+                            finite &= x.re.is_finite() & x.im.is_finite();
+                            *y = x * window[n];
+                        }
                     }
                 }
                 for c in 0..c_used {
                     lines[c * nr + n_samples..(c + 1) * nr].fill(Complex32::new(0.0, 0.0));
                 }
                 fft.process_with_scratch(lines, fft_scratch);
-                for c in 0..c_used {
-                    dst[c * crop.len..(c + 1) * crop.len]
-                        .copy_from_slice(&lines[c * nr + crop.start..c * nr + crop.start + crop.len]);
+                // Scatter the cropped spectra into the tile-major layout: tile t, loop l is
+                // one contiguous run of C·RANGE_TILE values.
+                for t in 0..n_tiles {
+                    let r0 = t * RANGE_TILE;
+                    let rows = (crop.len - r0).min(RANGE_TILE);
+                    let base = (t * n_loops + l) * c_used * RANGE_TILE;
+                    // SAFETY: the runs for distinct (t, l) are disjoint and lie inside the
+                    // buffer (len n_tiles·L·C·RANGE_TILE); loop l is handled by this task only,
+                    // and the buffer outlives the parallel iterator.
+                    let dst = unsafe { std::slice::from_raw_parts_mut(spectra.get().add(base), c_used * RANGE_TILE) };
+                    for c in 0..c_used {
+                        let src = &lines[c * nr + crop.start + r0..c * nr + crop.start + r0 + rows];
+                        dst[c * RANGE_TILE..c * RANGE_TILE + rows].copy_from_slice(src);
+                    }
                 }
                 finite
             })
@@ -440,7 +559,6 @@ impl CascadeFrontend {
         let (r_bins, d_bins, a_bins) = self.geometry.cube_shape();
         let (n_loops, nd, na) = (s.chirp_loops, s.doppler_fft_size, s.azimuth_fft_size);
         let t_slots = s.tx_slots();
-        let az_crop = s.azimuth_crop;
         let c_used = self.used.len();
         let tdma_on = self.params.tdma_correction;
         let this = self;
@@ -456,10 +574,11 @@ impl CascadeFrontend {
                 let mut guard = lock(&this.tile_pool);
                 let sc = &mut *guard;
                 // Gather [r][c][loop] with the scaled Doppler window, zero padded to nd.
+                let block = &spectra[tile * n_loops * c_used * RANGE_TILE..(tile + 1) * n_loops * c_used * RANGE_TILE];
                 for l in 0..n_loops {
                     let w = this.doppler_window[l];
                     for c in 0..c_used {
-                        let src = &spectra[(l * c_used + c) * r_bins + r0..(l * c_used + c) * r_bins + r0 + rows];
+                        let src = &block[(l * c_used + c) * RANGE_TILE..(l * c_used + c) * RANGE_TILE + rows];
                         for (ri, &x) in src.iter().enumerate() {
                             sc.doppler[(ri * c_used + c) * nd + l] = x * w;
                         }
@@ -477,7 +596,14 @@ impl CascadeFrontend {
                     let rd = &sc.doppler[ri * c_used * nd..(ri + 1) * c_used * nd];
                     let fold_row = &mut fold_tile[ri * d_bins..(ri + 1) * d_bins];
                     if tdma_on {
-                        this.tdma_row(rd, &mut sc.overlap_sum, &mut sc.votes, &mut sc.correction, fold_row);
+                        this.tdma_row(
+                            rd,
+                            &mut sc.overlap_sum,
+                            &mut sc.votes,
+                            &mut sc.hypothesis,
+                            &mut sc.correction,
+                            fold_row,
+                        );
                     } else {
                         for (b0, f) in fold_row.iter_mut().enumerate() {
                             *f = (b0 + 1) as i16;
@@ -489,13 +615,12 @@ impl CascadeFrontend {
                         let line = &rd[c * nd..(c + 1) * nd];
                         let w = this.azimuth_window[e];
                         if tdma_on {
-                            for b0 in 0..nd {
-                                sc.azimuth[b0 * na + e] =
-                                    line[unshift(b0, nd)] * (sc.correction[b0 * t_slots + slot] * w);
+                            for (b0, &x) in line.iter().enumerate() {
+                                sc.azimuth[b0 * na + e] = x * (sc.correction[b0 * t_slots + slot] * w);
                             }
                         } else {
-                            for b0 in 0..nd {
-                                sc.azimuth[b0 * na + e] = line[unshift(b0, nd)] * w;
+                            for (b0, &x) in line.iter().enumerate() {
+                                sc.azimuth[b0 * na + e] = x * w;
                             }
                         }
                     }
@@ -509,8 +634,11 @@ impl CascadeFrontend {
                     for b0 in 0..d_bins {
                         let spectrum = &sc.azimuth[b0 * na..(b0 + 1) * na];
                         let dst = &mut out_row[b0 * a_bins..(b0 + 1) * a_bins];
-                        for (a, o) in dst.iter_mut().enumerate() {
-                            *o = spectrum[unshift(a + az_crop.start, na)].norm();
+                        // sqrt(re² + im²), not `norm()` (libm hypot is several times slower; the
+                        // magnitudes are far from f32 overflow).
+                        let start = this.sensor.azimuth_crop.start;
+                        for (o, x) in dst.iter_mut().zip(&spectrum[start..start + a_bins]) {
+                            *o = (x.re * x.re + x.im * x.im).sqrt();
                         }
                     }
                 }
@@ -519,13 +647,14 @@ impl CascadeFrontend {
 
     /// TDMA hypothesis test and correction factors for one range row.
     ///
-    /// `rd` is [c][unshifted Doppler]; writes `correction[b0][slot] = e^{−j·slot·Δφ(b0, h*)}`
+    /// `rd` is [c][Doppler FFT output]; writes `correction[b0][slot] = e^{−j·slot·Δφ(b0, h*)}`
     /// and the devkit Doppler fold per shifted bin.
     fn tdma_row(
         &self,
         rd: &[Complex32],
         overlap_sum: &mut [Complex32],
         votes: &mut [u16],
+        hypothesis: &mut [f32],
         correction: &mut [Complex32],
         fold_row: &mut [i16],
     ) {
@@ -535,12 +664,10 @@ impl CascadeFrontend {
         votes.fill(0);
         for &(a, b) in &self.pairs {
             let (la, lb) = (&rd[a * nd..(a + 1) * nd], &rd[b * nd..(b + 1) * nd]);
-            for b0 in 0..nd {
-                let k = unshift(b0, nd);
-                overlap_sum[b0] += la[k] * lb[k].conj();
-                let h = self.tdma.nearest_hypothesis(overlap_sum[b0], b0);
-                votes[b0 * t_slots + h] += 1;
+            for ((acc, x), y) in overlap_sum.iter_mut().zip(la).zip(lb) {
+                *acc += x * y.conj();
             }
+            self.tdma.vote(overlap_sum, votes, hypothesis);
         }
         for b0 in 0..nd {
             let v = &votes[b0 * t_slots..(b0 + 1) * t_slots];
@@ -570,5 +697,27 @@ impl RadarFrontend for CascadeFrontend {
     }
     fn process(&mut self, adc: &AdcFrame, out: &mut RdaCube) -> radar_ogm::Result<()> {
         self.run(adc, out).map_err(Into::into)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_atan2_is_accurate_everywhere() {
+        let mut worst = 0.0f64;
+        for k in 0..100_000 {
+            let a = k as f64 * 2.0 * PI / 100_000.0 - PI;
+            for r in [1e-20f64, 1e-3, 1.0, 1e6] {
+                let (y, x) = ((r * a.sin()) as f32, (r * a.cos()) as f32);
+                let exact = (y as f64).atan2(x as f64);
+                let mut d = (fast_atan2(y, x) as f64 - exact).abs();
+                d = d.min((d - 2.0 * PI).abs());
+                worst = worst.max(d);
+            }
+        }
+        assert!(worst < 2e-5, "worst error {worst:e}");
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
     }
 }

@@ -63,7 +63,7 @@ fn compact_exact_tdma_index_matches_naive() {
     compare(&SensorConfig::compact(), params, NaiveOptions { tdma: true, devkit_offset: false });
 }
 
-/// An odd-sized sensor: even TX count (4), non-power-of-two FFT sizes, zero padding on every
+/// An odd-sized sensor: even TX count (4), odd and non-power-of-two FFT sizes, zero padding on every
 /// axis, overlapping pairs between every consecutive slot.
 fn odd_sensor() -> SensorConfig {
     let mut s = SensorConfig::compact();
@@ -72,14 +72,14 @@ fn odd_sensor() -> SensorConfig {
     s.range_fft_size = 120;
     s.range_crop = BinCrop { start: 5, len: 100 };
     s.chirp_loops = 14;
-    s.doppler_fft_size = 18;
+    s.doppler_fft_size = 17; // odd: the fftshift is a complex modulation
     s.virtual_array = VirtualArray {
         tx_azimuth: vec![0, 2, 4, 6],
         tx_elevation: vec![0; 4],
         rx_azimuth: vec![0, 1, 2],
         rx_elevation: vec![0; 3],
     };
-    s.azimuth_fft_size = 40;
+    s.azimuth_fft_size = 39;
     s.azimuth_crop = BinCrop { start: 2, len: 36 };
     s
 }
