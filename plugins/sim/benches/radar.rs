@@ -5,8 +5,9 @@
 //! Scenes (see `street_scene`): a radar 0.8 m above the road, ego at 10 m/s, road clutter
 //! (σ0 ≈ −30 dB patches, denser near the sensor), two facades 8 m left and right (diffuse
 //! patches plus a few specular flashes), parked cars along both kerbs, poles every 10 m and two
-//! moving cars of 30 centres each. Counts: 500 and 2 000 scatterers on `compact`, 2 000 and
-//! 10 000 on `radelft`; the `empty` cases time the noise alone (the baseline every frame pays).
+//! moving cars. Counts: 500, 2 000 and 10 000 scatterers on `compact`, 2 000 and 10 000 on
+//! `radelft` (the world side's presets give 4 700–11 700 per frame, 80–98 % weak road
+//! clutter); the `empty` cases time the noise alone (the baseline every frame pays).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
@@ -78,12 +79,15 @@ fn street_scene(count: usize, seed: u64) -> Vec<Scatterer> {
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("radar_cube");
     for (sensor, counts) in
-        [(SensorConfig::compact(), [0usize, 500, 2000]), (SensorConfig::radelft(), [0, 2000, 10000])]
+        [(SensorConfig::compact(), [0usize, 500, 2000, 10000]), (SensorConfig::radelft(), [0, 2000, 10000, 0])]
     {
         let name = sensor.name.clone();
         let mut model = RadarModel::new(sensor, RadarModelParams::default()).expect("valid model");
         let mut cube = RdaCube::zeros(model.geometry());
-        for count in counts {
+        for (k, count) in counts.into_iter().enumerate() {
+            if k > 0 && count == 0 {
+                continue; // padding of the fixed-size case list
+            }
             let scene = street_scene(count, 1);
             let mut rng = ChaCha8Rng::seed_from_u64(2);
             let label = if count == 0 { format!("{name}/empty") } else { format!("{name}/{count}") };

@@ -44,6 +44,10 @@ pub(crate) struct CubePlan {
     range_k: Vec<Complex32>,
     doppler_k: Vec<Complex32>,
     azimuth_k: Vec<Complex32>,
+    /// The azimuth kernels again as separate real and imaginary parts (the inner loop is a
+    /// split-complex multiply-add that vectorises).
+    azimuth_re: Vec<f32>,
+    azimuth_im: Vec<f32>,
     row_start: Vec<u32>,
     row_fill: Vec<u32>,
     /// (scatterer, range-kernel index) per touched row, grouped by row.
@@ -61,6 +65,8 @@ impl CubePlan {
             range_k: Vec::new(),
             doppler_k: Vec::new(),
             azimuth_k: Vec::new(),
+            azimuth_re: Vec::new(),
+            azimuth_im: Vec::new(),
             entries: Vec::new(),
             noise: NoiseTables::new(),
         }
@@ -69,7 +75,7 @@ impl CubePlan {
 
 thread_local! {
     /// One complex (D × A) row accumulator per worker thread, reused across rows and frames.
-    static ROW_SCRATCH: RefCell<Vec<Complex32>> = const { RefCell::new(Vec::new()) };
+    static ROW_SCRATCH: RefCell<(Vec<f32>, Vec<f32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
 }
 
 /// Fill `out` with the kernel over `len` lattice positions from `lo` around the tone at `c`.
@@ -115,6 +121,8 @@ impl RadarModel {
         plan.range_k.resize(count * lr, Complex32::default());
         plan.doppler_k.resize(count * ld, Complex32::default());
         plan.azimuth_k.resize(count * la, Complex32::default());
+        plan.azimuth_re.resize(count * la, 0.0);
+        plan.azimuth_im.resize(count * la, 0.0);
 
         // 2. Per scatterer: fractional bins, window widths and the three kernels (parallel).
         let d = self.sensor.element_spacing_wavelengths;
@@ -132,7 +140,8 @@ impl RadarModel {
             .zip(plan.range_k.par_chunks_mut(lr))
             .zip(plan.doppler_k.par_chunks_mut(ld))
             .zip(plan.azimuth_k.par_chunks_mut(la))
-            .for_each(|((((prep, pr), kr), kd), ka)| {
+            .zip(plan.azimuth_re.par_chunks_mut(la).zip(plan.azimuth_im.par_chunks_mut(la)))
+            .for_each(|(((((prep, pr), kr), kd), ka), (ka_re, ka_im))| {
                 let rho = pr.range_m / range_fft_bin - crop;
                 let beta = half_doppler + pr.radial_velocity / doppler_bin;
                 let alpha = geometry.fractional_azimuth_bin_of_sin(pr.dir_y);
@@ -150,6 +159,10 @@ impl RadarModel {
                 fill_kernel(rk, r_lo, rk.win_len(hr), rho, kr);
                 fill_kernel(dk, d_star - hd as i64, dk.win_len(hd), beta, kd);
                 fill_kernel(ak, a_star - ha as i64, ak.win_len(ha), alpha, ka);
+                for ((z, re), im) in ka.iter().zip(ka_re.iter_mut()).zip(ka_im.iter_mut()).take(ak.win_len(ha)) {
+                    *re = z.re;
+                    *im = z.im;
+                }
                 *prep = Prepared {
                     amp: Complex32::new(amp.re as f32, amp.im as f32),
                     peak_rest_rd: (amp_abs * hd0 * ha0) as f32,
@@ -198,9 +211,12 @@ impl RadarModel {
         let cutoff32 = cutoff;
         cube.as_slice_mut().par_chunks_mut(row_len).enumerate().for_each(|(row, out)| {
             ROW_SCRATCH.with(|cell| {
-                let mut scratch = cell.borrow_mut();
-                scratch.clear();
-                scratch.resize(row_len, Complex32::new(0.0, 0.0));
+                let mut guard = cell.borrow_mut();
+                let (acc_re, acc_im) = &mut *guard;
+                acc_re.clear();
+                acc_re.resize(row_len, 0.0);
+                acc_im.clear();
+                acc_im.resize(row_len, 0.0);
                 let lo = plan.row_start[row] as usize;
                 let hi = plan.row_start[row + 1] as usize;
                 for &(s, k_idx) in &plan.entries[lo..hi] {
@@ -211,18 +227,26 @@ impl RadarModel {
                     let kr_abs = krv.norm() as f64;
                     let hd = dk.half_width(p.peak_rest_rd as f64 * kr_abs, cutoff32).min(p.hd as usize);
                     let kd_row = &plan.doppler_k[s * ld + (p.hd as usize - hd)..];
-                    let ka_all = &plan.azimuth_k[s * la..];
+                    let (kre_all, kim_all) = (&plan.azimuth_re[s * la..], &plan.azimuth_im[s * la..]);
                     cyclic_runs(p.d_star - hd as i64, dk.win_len(hd), n_doppler, nd_out, |b0, off, l| {
                         for i in 0..l {
                             let kdv = kd_row[off + i];
                             let c2 = base * kdv;
                             let local = p.peak_rest_a as f64 * kr_abs * kdv.norm() as f64;
                             let ha = ak.half_width(local, cutoff32).min(p.ha as usize);
-                            let ka_row = &ka_all[(p.ha as usize - ha)..];
-                            let acc_row = &mut scratch[(b0 + i) * na_out..(b0 + i + 1) * na_out];
+                            let shift = p.ha as usize - ha;
+                            let (kre_row, kim_row) = (&kre_all[shift..], &kim_all[shift..]);
+                            let cells = (b0 + i) * na_out..(b0 + i + 1) * na_out;
+                            let (are_row, aim_row) = (&mut acc_re[cells.clone()], &mut acc_im[cells]);
+                            let (cr, ci) = (c2.re, c2.im);
                             cyclic_runs(p.a_star - ha as i64, ak.win_len(ha), n_azimuth, na_out, |a0, aoff, al| {
-                                for (acc, k) in acc_row[a0..a0 + al].iter_mut().zip(&ka_row[aoff..aoff + al]) {
-                                    *acc += c2 * k;
+                                let (ar, ai) = (&mut are_row[a0..a0 + al], &mut aim_row[a0..a0 + al]);
+                                let (kr, ki) = (&kre_row[aoff..aoff + al], &kim_row[aoff..aoff + al]);
+                                for ((a_re, a_im), (&k_re, &k_im)) in
+                                    ar.iter_mut().zip(ai.iter_mut()).zip(kr.iter().zip(ki))
+                                {
+                                    *a_re += cr * k_re - ci * k_im;
+                                    *a_im += cr * k_im + ci * k_re;
                                 }
                             });
                         }
@@ -232,7 +256,8 @@ impl RadarModel {
                     // One draw per cell, whether or not the cell holds signal, so the stream
                     // (and the bytes) depend only on (seed, row).
                     let mut r = Xoshiro256pp::new(seed, row as u64);
-                    for (o, z) in out.iter_mut().zip(scratch.iter()) {
+                    for ((o, &zr), &zi) in out.iter_mut().zip(acc_re.iter()).zip(acc_im.iter()) {
+                        let z = Complex32::new(zr, zi);
                         let bits = r.next_u64();
                         let rho = sigma * tables.rayleigh((bits >> 32) as u32);
                         *o = if z.re == 0.0 && z.im == 0.0 {
@@ -243,8 +268,8 @@ impl RadarModel {
                         };
                     }
                 } else {
-                    for (o, z) in out.iter_mut().zip(scratch.iter()) {
-                        *o = z.norm();
+                    for ((o, &zr), &zi) in out.iter_mut().zip(acc_re.iter()).zip(acc_im.iter()) {
+                        *o = zr.hypot(zi);
                     }
                 }
             });
