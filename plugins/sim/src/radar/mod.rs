@@ -110,10 +110,12 @@
 //!
 //! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
 //! Street-scene-like scatterer sets (road clutter, facades, parked cars, poles, two moving
-//! cars; ego 10 m/s), two runs under a machine load of 10–13: radelft 2 000 scatterers
-//! 179–222 ms/frame (4.5–5.6 frames/s), 10 000 scatterers 451–489 ms (≈ 2 frames/s), noise
-//! alone 104–157 ms; compact 500 scatterers 3.1–4.6 ms (220–330 frames/s), 2 000 scatterers
-//! 22–29 ms, noise alone 1.1–2.2 ms.
+//! cars; ego 10 m/s), runs under a machine load of 7–13 (numbers vary by that much): radelft
+//! 2 000 scatterers 179–222 ms/frame (4.5–5.6 frames/s), 10 000 scatterers 451–489 ms
+//! (≈ 2 frames/s), noise alone 104–157 ms; compact 500 scatterers 3.1–4.6 ms
+//! (220–330 frames/s), 2 000 scatterers 13–29 ms, 10 000 scatterers 68–71 ms (≈ 14 frames/s),
+//! noise alone 1.0–2.2 ms. Compact's azimuth PSF is wide on its grid (10 elements, 6.8 padded
+//! columns per resolution cell), so every visible scatterer paints ≥ 27 columns.
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the
