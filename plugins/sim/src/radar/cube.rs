@@ -53,13 +53,46 @@ pub(crate) struct CubePlan {
     /// (scatterer, range-kernel index) per touched row, grouped by row.
     entries: Vec<(u32, u32)>,
     noise: NoiseTables,
+    /// Azimuth in the array domain: when the ULA is short against the azimuth PSF window
+    /// (compact: 10 elements, windows up to 64 columns), each scatterer adds its M windowed
+    /// element phasors w[p]·e^{j2παp/N} to a per-(row, Doppler) array vector and one M-point
+    /// DFT per touched (row, Doppler) cell gives every column exactly. Same sum as the
+    /// closed-form kernel (W_a is that DFT), cheaper when M < the window, and untruncated.
+    array_mode: bool,
+    ula_len: usize,
+    array_window: Vec<f64>,
+    /// e^{−j2π·i·p/N} for column i (row-major, A × M), split into real and imaginary parts.
+    twiddle_re: Vec<f32>,
+    twiddle_im: Vec<f32>,
+    /// Per-scatterer element phasors (M per scatterer in array mode, 1 otherwise).
+    array_v: Vec<Complex32>,
 }
 
 impl CubePlan {
-    pub(crate) fn new(geometry: &PolarGeometry) -> Self {
+    /// Buffers for a geometry; `ula_len` elements, an `azimuth_fft_size`-point azimuth FFT and
+    /// the widest azimuth PSF window `azimuth_window` (columns) choose the azimuth mode.
+    pub(crate) fn new(
+        geometry: &PolarGeometry,
+        ula_len: usize,
+        azimuth_fft_size: usize,
+        azimuth_window: usize,
+    ) -> Self {
+        let array_mode = 2 * ula_len < azimuth_window.min(geometry.azimuth_bins());
+        let a = geometry.azimuth_bins();
+        let (mut twiddle_re, mut twiddle_im) = (Vec::new(), Vec::new());
+        if array_mode {
+            for i in 0..a {
+                for p in 0..ula_len {
+                    let cycles = ((i * p) % azimuth_fft_size) as f64 / azimuth_fft_size as f64;
+                    let (sn, cs) = (-TAU * cycles).sin_cos();
+                    twiddle_re.push(cs as f32);
+                    twiddle_im.push(sn as f32);
+                }
+            }
+        }
+        let m1 = ula_len as f64 - 1.0;
+        let array_window = (0..ula_len).map(|p| 0.5 * (1.0 - (TAU * p as f64 / m1).cos())).collect();
         CubePlan {
-            row_start: vec![0; geometry.range_bins() + 1],
-            row_fill: vec![0; geometry.range_bins()],
             projections: Vec::new(),
             prepared: Vec::new(),
             range_k: Vec::new(),
@@ -67,15 +100,33 @@ impl CubePlan {
             azimuth_k: Vec::new(),
             azimuth_re: Vec::new(),
             azimuth_im: Vec::new(),
+            row_start: vec![0; geometry.range_bins() + 1],
+            row_fill: vec![0; geometry.range_bins()],
             entries: Vec::new(),
             noise: NoiseTables::new(),
+            array_mode,
+            ula_len,
+            array_window,
+            twiddle_re,
+            twiddle_im,
+            array_v: Vec::new(),
         }
     }
 }
 
+/// Per-thread row buffers.
+#[derive(Default)]
+struct RowScratch {
+    re: Vec<f32>,
+    im: Vec<f32>,
+    /// Array-domain accumulator (D × M) and which Doppler bins it holds signal in.
+    z: Vec<Complex32>,
+    touched: Vec<bool>,
+}
+
 thread_local! {
     /// One complex (D × A) row accumulator per worker thread, reused across rows and frames.
-    static ROW_SCRATCH: RefCell<(Vec<f32>, Vec<f32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+    static ROW_SCRATCH: RefCell<RowScratch> = RefCell::new(RowScratch::default());
 }
 
 /// Fill `out` with the kernel over `len` lattice positions from `lo` around the tone at `c`.
@@ -123,6 +174,11 @@ impl RadarModel {
         plan.azimuth_k.resize(count * la, Complex32::default());
         plan.azimuth_re.resize(count * la, 0.0);
         plan.azimuth_im.resize(count * la, 0.0);
+        let array_mode = plan.array_mode;
+        let arr_stride = if array_mode { plan.ula_len } else { 1 };
+        plan.array_v.resize(count * arr_stride, Complex32::default());
+        let array_window = &plan.array_window;
+        let n_az_f = self.sensor.azimuth_fft_size as f64;
 
         // 2. Per scatterer: fractional bins, window widths and the three kernels (parallel).
         let d = self.sensor.element_spacing_wavelengths;
@@ -141,7 +197,8 @@ impl RadarModel {
             .zip(plan.doppler_k.par_chunks_mut(ld))
             .zip(plan.azimuth_k.par_chunks_mut(la))
             .zip(plan.azimuth_re.par_chunks_mut(la).zip(plan.azimuth_im.par_chunks_mut(la)))
-            .for_each(|(((((prep, pr), kr), kd), ka), (ka_re, ka_im))| {
+            .zip(plan.array_v.par_chunks_mut(arr_stride))
+            .for_each(|((((((prep, pr), kr), kd), ka), (ka_re, ka_im)), arr)| {
                 let rho = pr.range_m / range_fft_bin - crop;
                 let beta = half_doppler + pr.radial_velocity / doppler_bin;
                 let alpha = geometry.fractional_azimuth_bin_of_sin(pr.dir_y);
@@ -158,10 +215,19 @@ impl RadarModel {
                 let r_lo = r_star - hr as i64;
                 fill_kernel(rk, r_lo, rk.win_len(hr), rho, kr);
                 fill_kernel(dk, d_star - hd as i64, dk.win_len(hd), beta, kd);
-                fill_kernel(ak, a_star - ha as i64, ak.win_len(ha), alpha, ka);
-                for ((z, re), im) in ka.iter().zip(ka_re.iter_mut()).zip(ka_im.iter_mut()).take(ak.win_len(ha)) {
-                    *re = z.re;
-                    *im = z.im;
+                if array_mode {
+                    // w[p]·e^{j2παp/N}, the phase reduced to one turn before the trigonometry.
+                    for (p, (v, w)) in arr.iter_mut().zip(array_window).enumerate() {
+                        let cycles = (alpha * p as f64 / n_az_f).rem_euclid(1.0);
+                        let z = Complex64::from_polar(*w, TAU * cycles);
+                        *v = Complex32::new(z.re as f32, z.im as f32);
+                    }
+                } else {
+                    fill_kernel(ak, a_star - ha as i64, ak.win_len(ha), alpha, ka);
+                    for ((z, re), im) in ka.iter().zip(ka_re.iter_mut()).zip(ka_im.iter_mut()).take(ak.win_len(ha)) {
+                        *re = z.re;
+                        *im = z.im;
+                    }
                 }
                 *prep = Prepared {
                     amp: Complex32::new(amp.re as f32, amp.im as f32),
@@ -212,11 +278,18 @@ impl RadarModel {
         cube.as_slice_mut().par_chunks_mut(row_len).enumerate().for_each(|(row, out)| {
             ROW_SCRATCH.with(|cell| {
                 let mut guard = cell.borrow_mut();
-                let (acc_re, acc_im) = &mut *guard;
+                let RowScratch { re: acc_re, im: acc_im, z: arr_acc, touched } = &mut *guard;
                 acc_re.clear();
                 acc_re.resize(row_len, 0.0);
                 acc_im.clear();
                 acc_im.resize(row_len, 0.0);
+                let m = plan.ula_len;
+                if array_mode {
+                    arr_acc.clear();
+                    arr_acc.resize(nd_out * m, Complex32::new(0.0, 0.0));
+                    touched.clear();
+                    touched.resize(nd_out, false);
+                }
                 let lo = plan.row_start[row] as usize;
                 let hi = plan.row_start[row + 1] as usize;
                 for &(s, k_idx) in &plan.entries[lo..hi] {
@@ -228,6 +301,19 @@ impl RadarModel {
                     let hd = dk.half_width(p.peak_rest_rd as f64 * kr_abs, cutoff32).min(p.hd as usize);
                     let kd_row = &plan.doppler_k[s * ld + (p.hd as usize - hd)..];
                     let (kre_all, kim_all) = (&plan.azimuth_re[s * la..], &plan.azimuth_im[s * la..]);
+                    if array_mode {
+                        let v = &plan.array_v[s * m..(s + 1) * m];
+                        cyclic_runs(p.d_star - hd as i64, dk.win_len(hd), n_doppler, nd_out, |b0, off, l| {
+                            for i in 0..l {
+                                let c2 = base * kd_row[off + i];
+                                for (z, vp) in arr_acc[(b0 + i) * m..(b0 + i + 1) * m].iter_mut().zip(v) {
+                                    *z += c2 * vp;
+                                }
+                                touched[b0 + i] = true;
+                            }
+                        });
+                        continue;
+                    }
                     cyclic_runs(p.d_star - hd as i64, dk.win_len(hd), n_doppler, nd_out, |b0, off, l| {
                         for i in 0..l {
                             let kdv = kd_row[off + i];
@@ -251,6 +337,23 @@ impl RadarModel {
                             });
                         }
                     });
+                }
+                if array_mode {
+                    // One M-point DFT per touched Doppler bin gives every column.
+                    for b in (0..nd_out).filter(|&b| touched[b]) {
+                        let zb = &arr_acc[b * m..(b + 1) * m];
+                        for col in 0..na_out {
+                            let (tr, ti) =
+                                (&plan.twiddle_re[col * m..(col + 1) * m], &plan.twiddle_im[col * m..(col + 1) * m]);
+                            let (mut sr, mut si) = (0.0f32, 0.0f32);
+                            for ((z, &t_re), &t_im) in zb.iter().zip(tr).zip(ti) {
+                                sr += z.re * t_re - z.im * t_im;
+                                si += z.re * t_im + z.im * t_re;
+                            }
+                            acc_re[b * na_out + col] = sr;
+                            acc_im[b * na_out + col] = si;
+                        }
+                    }
                 }
                 if sigma > 0.0 {
                     // One draw per cell, whether or not the cell holds signal, so the stream

@@ -94,7 +94,12 @@ impl RadarModel {
         let cube_noise_std = params.noise_std_adc * r2.sqrt() / sensor.range_fft_size as f64 * d2.sqrt()
             / sensor.doppler_fft_size as f64
             * a2.sqrt();
-        let plan = CubePlan::new(&geometry);
+        let plan = CubePlan::new(
+            &geometry,
+            ula.len(),
+            sensor.azimuth_fft_size,
+            azimuth_kernel.win_len(azimuth_kernel.h_cap()),
+        );
         Ok(RadarModel {
             wavelength_m: sensor.wavelength_m(),
             range_fft_bin_m: sensor.range_bin_m(),
