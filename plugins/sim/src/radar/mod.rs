@@ -90,7 +90,11 @@
 //! Doppler window is chosen per range row and the azimuth window per (row, Doppler) pair from
 //! the exact local amplitude, so the evaluated region is the "+"-shaped support of the
 //! product PSF (phen. §3), not its bounding box. Cost scales with scatterers and their
-//! strength, not with the cube.
+//! strength, not with the cube. Where the azimuth-only ULA is short against the azimuth PSF
+//! window (compact: 10 elements against windows of up to 64 columns) the azimuth axis is
+//! synthesised in the array domain instead: each scatterer adds its windowed element phasors
+//! w[p]·e^{j2παp/N} to the (row, Doppler) cell, and one M-point DFT per touched cell gives all
+//! columns — the same sum the closed-form kernel evaluates, exact and untruncated.
 //!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
 //! sums its scatterers in list order and draws its noise from its own xoshiro256++ stream
@@ -112,10 +116,9 @@
 //! Street-scene-like scatterer sets (road clutter, facades, parked cars, poles, two moving
 //! cars; ego 10 m/s), runs under a machine load of 7–13 (numbers vary by that much): radelft
 //! 2 000 scatterers 179–222 ms/frame (4.5–5.6 frames/s), 10 000 scatterers 451–489 ms
-//! (≈ 2 frames/s), noise alone 104–157 ms; compact 500 scatterers 3.1–4.6 ms
-//! (220–330 frames/s), 2 000 scatterers 13–29 ms, 10 000 scatterers 68–71 ms (≈ 14 frames/s),
-//! noise alone 1.0–2.2 ms. Compact's azimuth PSF is wide on its grid (10 elements, 6.8 padded
-//! columns per resolution cell), so every visible scatterer paints ≥ 27 columns.
+//! (≈ 2 frames/s), noise alone 104–157 ms; compact 500 scatterers 3.1–6.3 ms
+//! (160–330 frames/s), 2 000 scatterers 11–29 ms, 10 000 scatterers ≈ 60 ms (≈ 17 frames/s),
+//! noise alone 1.0–2.2 ms.
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the
