@@ -93,7 +93,7 @@
 //! strength, not with the cube. Where the azimuth-only ULA is short against the azimuth PSF
 //! window (compact: 10 elements against windows of up to 64 columns) the azimuth axis is
 //! synthesised in the array domain instead: each scatterer adds its windowed element phasors
-//! w[p]·e^{j2παp/N} to the (row, Doppler) cell, and one M-point DFT per touched cell gives all
+//! w\[p\]·e^{j2παp/N} to the (row, Doppler) cell, and one M-point DFT per touched cell gives all
 //! columns — the same sum the closed-form kernel evaluates, exact and untruncated.
 //!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
