@@ -114,9 +114,10 @@
 //!
 //! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
 //! Street-scene-like scatterer sets (road clutter, facades, parked cars, poles, two moving
-//! cars; ego 10 m/s), runs under a machine load of 7–13 (numbers vary by that much): radelft
-//! 2 000 scatterers 179–222 ms/frame (4.5–5.6 frames/s), 10 000 scatterers 451–489 ms
-//! (≈ 2 frames/s), noise alone 104–157 ms; compact 500 scatterers 3.1–6.3 ms
+//! cars; ego 10 m/s), runs under a machine load of 7–13 (numbers vary by that much). Latest
+//! run: radelft 2 000 scatterers 125 ms/frame (8 frames/s), 10 000 scatterers 292 ms
+//! (3.4 frames/s), noise alone 112 ms (earlier runs before the last kernel optimisations and
+//! under more load: 179–222 ms and 451–489 ms); compact 500 scatterers 3.1–6.3 ms
 //! (160–330 frames/s), 2 000 scatterers 11–29 ms, 10 000 scatterers ≈ 60 ms (≈ 17 frames/s),
 //! noise alone 1.0–2.2 ms.
 //!
