@@ -69,20 +69,32 @@
 //! Range and azimuth are cyclic over their FFT sizes before the crop, as the DFT is.
 //!
 //! **TDMA.** The cube modelled is the one the frontend produces **with TDMA correction on and
-//! the right hypothesis**: the per-slot phase (2v/λ)·s·T_c is removed, so the azimuth PSF is
-//! centred on the true azimuth. The chain corrects with the Doppler-bin centre rather than
-//! the exact velocity (and RaDelft's 1-based Δφ quirk, radelft.md §3); that residual,
-//! ≤ 2π·1.5·s/(N_tx·N_d) rad per slot, is ignored (≤ 0.05 rad on RaDelft's ULA slots, far below
-//! 0.1 dB on the peak). Wrong hypotheses at low SNR are not modelled.
+//! the right hypothesis**: the per-slot phase (2v/λ)·s·T_c is removed exactly, so the azimuth
+//! PSF is centred on the true azimuth. The chain corrects with the Doppler-bin centre rather
+//! than the exact velocity, and by default with RaDelft's 1-based Δφ index (radelft.md §3: an
+//! extra 2π/(N_tx·N_d) rad per slot even at zero Doppler). Those residuals are not modelled.
+//! Measured in `tests/sim_frontend_agreement.rs` (noise-free, same scatterers, ADC level
+//! through `CascadeFrontend`): RaDelft peaks agree in cell exactly and within 0.002 dB (cells
+//! within 20 dB of the strongest peak within 0.4 dB); compact with the exact 0-based step
+//! within 0.004 dB (0.73 dB on main-lobe cells); compact with the devkit index (N_tx·N_d is
+//! only 96 there, so the offset is a 2π/96-per-slot ramp across the 10-element ULA) shifts
+//! the frontend's azimuth by ≈ 0.2 padded columns: 2 of 10 off-grid peaks land one column
+//! over, magnitudes within 0.03 dB. Wrong hypotheses at low SNR are not modelled.
 //!
 //! **Truncation.** A scatterer's PSF is evaluated only where it matters: per axis at most
-//! `psf_max_half_width_bins` native bins (default 16: left-out level ≤ −80 dB, reported by
-//! [`RadarModel::psf_truncation_db`]), and narrower where the envelope falls below
+//! `psf_max_half_width_bins` native bins (default 16: the left-out level, reported by
+//! [`RadarModel::psf_truncation_db`], is −82.9 dB on every RaDelft axis and on compact's range
+//! axis; compact's Doppler and azimuth windows then span the whole FFT, nothing is left out),
+//! and narrower where the envelope falls below
 //! `psf_noise_cutoff` × the cube noise std (default 0.1, i.e. 20 dB below the noise): the
 //! Doppler window is chosen per range row and the azimuth window per (row, Doppler) pair from
 //! the exact local amplitude, so the evaluated region is the "+"-shaped support of the
 //! product PSF (phen. §3), not its bounding box. Cost scales with scatterers and their
-//! strength, not with the cube.
+//! strength, not with the cube. Where the azimuth-only ULA is short against the azimuth PSF
+//! window (compact: 10 elements against windows of up to 64 columns) the azimuth axis is
+//! synthesised in the array domain instead: each scatterer adds its windowed element phasors
+//! w\[p\]·e^{j2παp/N} to the (row, Doppler) cell, and one M-point DFT per touched cell gives all
+//! columns — the same sum the closed-form kernel evaluates, exact and untruncated.
 //!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
 //! sums its scatterers in list order and draws its noise from its own xoshiro256++ stream
@@ -94,9 +106,20 @@
 //! # ADC level
 //! [`RadarModel::synthesize_adc`] writes the exact beat signal above for every TX slot, RX,
 //! loop and sample: separable per-axis phasors (one `exp` per sample index, loop and channel,
-//! not per sample) combined by outer products, plus complex Gaussian noise. Run through the
-//! frontend it gives the cube-level output to the precision stated in
-//! `tests/sim_frontend_agreement.rs` and `plugins/sim/tests/radar_psf.rs`.
+//! not per sample) combined by outer products, plus complex Gaussian noise (ChaCha8 streams per
+//! sample index). Through a direct-DFT chain with the ideal TDMA correction it equals the
+//! cube-level complex cube to < 1e-4 of the peak (`plugins/sim/tests/radar_psf.rs`); through
+//! the frontend, see "TDMA" above. Its noise through the frontend has the cube model's floor
+//! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
+//!
+//! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
+//! Street-scene-like scatterer sets (road clutter, facades, parked cars, poles, two moving
+//! cars; ego 10 m/s), runs under a machine load of 7–13 (numbers vary by that much). Latest
+//! run: radelft 2 000 scatterers 125 ms/frame (8 frames/s), 10 000 scatterers 292 ms
+//! (3.4 frames/s), noise alone 112 ms (earlier runs before the last kernel optimisations and
+//! under more load: 179–222 ms and 451–489 ms); compact 500 scatterers 3.1–6.3 ms
+//! (160–330 frames/s), 2 000 scatterers 11–29 ms, 10 000 scatterers ≈ 60 ms (≈ 17 frames/s),
+//! noise alone 1.0–2.2 ms.
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the
@@ -110,6 +133,11 @@
 //!   FFT bins 3..130 kept (1.2–52 m); 32 loops at T_c = 40 µs, 32 Doppler bins of ≈ 0.51 m/s
 //!   (±8.2 m/s); TX at 0, 3, 6 and RX at 0..3 (d = 0.5 λ): a 10-element ULA, 68-point azimuth
 //!   FFT, columns 2..65 (+70.2° … −65.7°). Cube 128 × 32 × 64.
+//!
+//! The frontend (`radar-ogm-frontend`) processes ADC frames of either sensor from the same
+//! `SensorConfig`, so `synthesize_adc` output for `compact` goes through
+//! `CascadeFrontend::new(SensorConfig::compact(), …)` unchanged (its TDMA test has the two
+//! overlapping pairs of TX slots 0/1 and 1/2 at positions 3 and 6).
 
 mod adc;
 mod cube;
