@@ -118,7 +118,7 @@ pub fn least_squares_plane<'a>(points: impl Iterator<Item = &'a [f32; 3]> + Clon
     }
     let det = xx * yy - xy * xy;
     // Relative test: collinear (or coincident) x–y positions make the normal equations singular.
-    if !(det > 1e-12 * (xx * yy).max(f64::MIN_POSITIVE)) {
+    if det.is_nan() || det <= 1e-12 * (xx * yy).max(f64::MIN_POSITIVE) {
         return None;
     }
     let m = Matrix3::new(xx, xy, 0.0, xy, yy, 0.0, 0.0, 0.0, 1.0);
@@ -136,10 +136,10 @@ pub fn check_acceptance(residuals: &mut [f64], params: &GroundPlaneParams) -> Re
     let n = residuals.len();
     let rmse = (residuals.iter().map(|r| r * r).sum::<f64>() / n as f64).sqrt();
     let median = median_in_place(residuals);
-    if !(rmse <= params.max_rmse_m) {
+    if rmse.is_nan() || rmse > params.max_rmse_m {
         return Err(PlaneRejection::RmseTooLarge { rmse_m: rmse, limit_m: params.max_rmse_m });
     }
-    if !(median <= params.max_median_m) {
+    if median.is_nan() || median > params.max_median_m {
         return Err(PlaneRejection::MedianTooLarge { median_m: median, limit_m: params.max_median_m });
     }
     Ok((rmse, median))

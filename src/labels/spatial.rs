@@ -14,9 +14,12 @@ pub fn to_radar_frame(
     radar_from_lidar: &Isometry3<f64>,
     out: &mut Vec<[f32; 3]>,
 ) {
+    // The rotation as a matrix once: a quaternion rotation per point costs twice as much.
+    let m = radar_from_lidar.rotation.to_rotation_matrix().into_inner();
+    let t = radar_from_lidar.translation.vector;
     for i in indices {
         let p = points[i];
-        let q = radar_from_lidar * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        let q = m * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64).coords + t;
         out.push([q.x as f32, q.y as f32, q.z as f32]);
     }
 }
@@ -31,6 +34,8 @@ pub struct FieldOfView {
     pub azimuth_limits_rad: (f64, f64),
     /// Maximum |elevation|, rad (π/2 = none).
     pub max_elevation_rad: f64,
+    /// tan of the azimuth limits (both inside (−π/2, π/2)), for an atan2-free test.
+    tan_limits: Option<(f64, f64)>,
 }
 
 impl FieldOfView {
@@ -43,9 +48,13 @@ impl FieldOfView {
             1 => r[0] + 0.5 * geometry.range_bin_m(),
             n => r[n - 1] + 0.5 * (r[n - 1] - r[n - 2]),
         };
+        let limits = geometry.azimuth_limits();
+        let half = std::f64::consts::FRAC_PI_2;
+        let tan_limits = (limits.0 > -half && limits.1 < half).then(|| (limits.0.tan(), limits.1.tan()));
         FieldOfView {
             max_range_m: params.max_range_m.map_or(last_edge, |m| m.min(last_edge)),
-            azimuth_limits_rad: geometry.azimuth_limits(),
+            azimuth_limits_rad: limits,
+            tan_limits,
             max_elevation_rad: params.max_elevation_deg.map_or(std::f64::consts::FRAC_PI_2, f64::to_radians),
         }
     }
@@ -55,11 +64,19 @@ impl FieldOfView {
     pub fn contains(&self, p: &[f32; 3]) -> bool {
         let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
         let r = (x * x + y * y + z * z).sqrt();
-        if !(r <= self.max_range_m) {
+        if r.is_nan() || r > self.max_range_m {
             return false;
         }
-        let az = y.atan2(x);
-        if !(az >= self.azimuth_limits_rad.0 && az <= self.azimuth_limits_rad.1) {
+        // Inside (−π/2, π/2), min ≤ atan2(y, x) ≤ max ⇔ x > 0 and x·tan(min) ≤ y ≤ x·tan(max)
+        // (up to rounding at the very edge; projection re-checks in angle).
+        let inside = match self.tan_limits {
+            Some((lo, hi)) => x > 0.0 && y >= x * lo && y <= x * hi,
+            None => {
+                let az = y.atan2(x);
+                az >= self.azimuth_limits_rad.0 && az <= self.azimuth_limits_rad.1
+            }
+        };
+        if !inside {
             return false;
         }
         self.max_elevation_rad >= std::f64::consts::FRAC_PI_2

@@ -121,10 +121,6 @@ impl ConcentricZoneModel {
         if !(r <= self.max_range && r > self.min_range) {
             return None;
         }
-        let mut theta = y.atan2(x);
-        if theta < 0.0 {
-            theta += 2.0 * PI;
-        }
         let zone = if r < self.zone_starts[1] {
             0
         } else if r < self.zone_starts[2] {
@@ -135,9 +131,74 @@ impl ConcentricZoneModel {
             3
         };
         let ring = (((r - self.zone_starts[zone]) / self.ring_sizes[zone]) as usize).min(self.rings[zone] - 1);
-        let sector = ((theta / self.sector_sizes[zone]) as usize).min(self.sectors[zone] - 1);
+        let sector = self.sector_of(x, y, zone);
         Some(PatchIndex { zone, ring, sector })
     }
+
+    /// Sector index ⌊θ / width⌋ (capped) with θ = atan2(y, x) in [0, 2π), exactly as with the
+    /// libm `atan2`, but cheaply: a polynomial θ (error < 3e-7 rad) decides unless it lies
+    /// within 1e-5 rad of a sector boundary, where the exact `atan2` is computed.
+    #[inline]
+    fn sector_of(&self, x: f64, y: f64, zone: usize) -> usize {
+        let w = self.sector_sizes[zone];
+        let last = self.sectors[zone] - 1;
+        let approx = fast_theta(x, y);
+        let f = approx / w;
+        let margin = APPROX_MARGIN_RAD / w;
+        let k = f.floor();
+        if f - k > margin && k + 1.0 - f > margin && approx > APPROX_MARGIN_RAD {
+            return (k as usize).min(last);
+        }
+        let mut theta = y.atan2(x);
+        if theta < 0.0 {
+            theta += 2.0 * PI;
+        }
+        ((theta / w) as usize).min(last)
+    }
+}
+
+/// Bound used around sector boundaries for the polynomial azimuth (10× its error).
+const APPROX_MARGIN_RAD: f64 = 1e-5;
+
+/// atan2(y, x) mapped into [0, 2π) to about 3e-7 rad: octant reduction and a degree-13
+/// odd polynomial for atan on [0, 1].
+#[inline]
+fn fast_theta(x: f64, y: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (mn, mx) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let a = mn / mx;
+    let s = a * a;
+    // Least-squares fit of atan(a)/a in s = a² on Chebyshev nodes; max error 2.7e-7 rad.
+    const C: [f64; 7] = [
+        0.999_996_634_619_214_5,
+        -0.333_183_026_056_757_76,
+        0.198_132_107_048_163_23,
+        -0.132_475_116_950_990_07,
+        0.079_810_996_780_772_44,
+        -0.033_725_753_083_084_03,
+        0.006_842_562_354_744_361_4,
+    ];
+    let p = C[6];
+    let p = p * s + C[5];
+    let p = p * s + C[4];
+    let p = p * s + C[3];
+    let p = p * s + C[2];
+    let p = p * s + C[1];
+    let p = p * s + C[0];
+    let mut r = p * a;
+    if ay > ax {
+        r = std::f64::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        r = 2.0 * PI - r;
+    }
+    r
 }
 
 #[cfg(test)]
@@ -151,6 +212,34 @@ mod tests {
         assert!((s[1] - 12.3625).abs() < 1e-12 && (s[2] - 22.025).abs() < 1e-12 && (s[3] - 41.35).abs() < 1e-12);
         assert_eq!(czm.patch_count(), 504);
         assert_eq!(czm.ring_count(), 14);
+    }
+
+    #[test]
+    fn fast_sector_equals_exact_atan2_sector() {
+        let czm = ConcentricZoneModel::new(&PatchworkParams::default());
+        let mut worst = 0.0f64;
+        for k in 0..200_000 {
+            let t = k as f64 * 2.0 * PI / 200_000.0;
+            let (x, y) = ((30.0 * t.cos()) as f32 as f64, (30.0 * t.sin()) as f32 as f64);
+            let mut exact = y.atan2(x);
+            if exact < 0.0 {
+                exact += 2.0 * PI;
+            }
+            worst = worst.max((fast_theta(x, y) - exact).abs().min(2.0 * PI - (fast_theta(x, y) - exact).abs()));
+            for zone in 0..4 {
+                let w = czm.sector_sizes[zone];
+                assert_eq!(czm.sector_of(x, y, zone), ((exact / w) as usize).min(czm.sectors[zone] - 1), "{x} {y}");
+            }
+        }
+        assert!(worst < 5e-7, "polynomial error {worst}");
+        // Exactly on the axes and at boundaries.
+        for (x, y) in [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0), (1.0, -0.0), (1.0, 1.0)] {
+            let mut exact = f64::atan2(y, x);
+            if exact < 0.0 {
+                exact += 2.0 * PI;
+            }
+            assert_eq!(czm.sector_of(x, y, 2), ((exact / czm.sector_sizes[2]) as usize).min(53));
+        }
     }
 
     #[test]

@@ -243,7 +243,7 @@ impl Patchwork {
                     if patch.len() < num_min_pts {
                         continue; // non-ground, not fitted
                     }
-                    patch.sort_unstable_by(|a, b| a.z.total_cmp(&b.z));
+                    patch.sort_unstable_by_key(|q| z_key(q.z));
                     self.fit_patch(zone, patch);
                     self.judge_patch(k, mask);
                 }
@@ -257,7 +257,7 @@ impl Patchwork {
     /// patch's ground part (input indices) in `self.ground_buf`.
     fn fit_patch(&mut self, zone: usize, patch: &[PatchPoint]) {
         let p = &self.params;
-        let skip = (zone == 0).then(|| p.adaptive_seed_selection_margin * self.state.sensor_height);
+        let skip = (zone == 0).then_some(p.adaptive_seed_selection_margin * self.state.sensor_height);
         self.work.clear();
         self.work.extend_from_slice(patch);
         // R-VPF. Outside zone 0 its single fit is overwritten by R-GPF's first fit and nothing
@@ -351,6 +351,17 @@ impl Patchwork {
         self.candidates.clear();
         self.candidate_points.clear();
         self.ring_flatness.clear();
+    }
+}
+
+/// An unsigned key with the order of `f32::total_cmp` (ascending z; finite input).
+#[inline]
+fn z_key(z: f32) -> u32 {
+    let b = z.to_bits();
+    if b >> 31 == 1 {
+        !b
+    } else {
+        b | 0x8000_0000
     }
 }
 
