@@ -145,9 +145,11 @@ impl ConcentricZoneModel {
         let approx = fast_theta(x, y);
         let f = approx / w;
         let margin = APPROX_MARGIN_RAD / w;
-        let k = f.floor();
-        if f - k > margin && k + 1.0 - f > margin && approx > APPROX_MARGIN_RAD {
-            return (k as usize).min(last);
+        // f ≥ 0, so truncation is floor (and avoids a libm `floor` call without SSE4.1).
+        let k = f as usize;
+        let frac = f - k as f64;
+        if frac > margin && 1.0 - frac > margin && approx > APPROX_MARGIN_RAD {
+            return k.min(last);
         }
         let mut theta = y.atan2(x);
         if theta < 0.0 {
