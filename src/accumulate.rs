@@ -11,6 +11,10 @@
 //! Cells of the newest frame that an older frame did not see (outside its field of view after
 //! the motion) receive no evidence (log-odds 0) from that frame.
 //!
+//! Evidence is typically zero behind the first hits; each stored frame remembers its last
+//! non-zero range row, and target rows that provably sample only zero rows are skipped (which
+//! adds exactly the 0 they would add — see [`PolarWarper::warp_add_nonzero_rows_into`]).
+//!
 //! The accumulator is agnostic to where the evidence comes from: the CFAR inverse sensor model
 //! and learned estimators both hand it grids. Storage is a ring buffer of K grids allocated as
 //! the buffer first fills; after that warm-up, pushing and accumulating allocate nothing.
@@ -70,6 +74,9 @@ impl LogOddsBounds {
 #[derive(Clone, Debug)]
 struct Slot {
     evidence: Array2<f32>,
+    /// Last range row holding a non-zero value (`None`: all zero). Evidence is zero behind the
+    /// first hits, so warping can skip target rows that only reach beyond it.
+    last_nonzero_row: Option<usize>,
     radar_pose: Isometry3<f64>,
     timestamp: f64,
 }
@@ -195,14 +202,21 @@ impl LogOddsAccumulator {
             self.head = (self.head + 1) % self.capacity;
             i
         };
+        let last_nonzero_row = (0..expected.0).rev().find(|&r| evidence.row(r).iter().any(|&v| v != 0.0));
         if slot_index < self.slots.len() {
             let slot = &mut self.slots[slot_index];
             slot.evidence.assign(&evidence);
+            slot.last_nonzero_row = last_nonzero_row;
             slot.radar_pose = *radar_pose;
             slot.timestamp = timestamp;
         } else {
             // Warm-up: the ring is filled in index order, so the new slot is the next one.
-            self.slots.push(Slot { evidence: evidence.to_owned(), radar_pose: *radar_pose, timestamp });
+            self.slots.push(Slot {
+                evidence: evidence.to_owned(),
+                last_nonzero_row,
+                radar_pose: *radar_pose,
+                timestamp,
+            });
         }
         Ok(())
     }
@@ -231,7 +245,12 @@ impl LogOddsAccumulator {
                 out.zip_mut_with(&slot.evidence, |o, &e| *o += e);
             } else {
                 let t = PolarWarper::source_from_target(&slot.radar_pose, &target_pose);
-                self.warper.warp_add_into(slot.evidence.view(), &t, 0.0, out.view_mut())?;
+                self.warper.warp_add_nonzero_rows_into(
+                    slot.evidence.view(),
+                    &t,
+                    slot.last_nonzero_row,
+                    out.view_mut(),
+                )?;
             }
         }
         let LogOddsBounds { min, max } = self.bounds;

@@ -49,8 +49,7 @@ fn interpolation_bound(g: &PolarGeometry, amplitude: f64, wavenumber: f64) -> f6
 proptest! {
     #![proptest_config(ProptestConfig { cases: 16, .. ProptestConfig::default() })]
 
-    /// Warping by the identity reproduces every cell (up to f32 rounding of the arcsine
-    /// round trip).
+    /// Warping by the identity reproduces every cell exactly.
     #[test]
     fn identity_warp_is_identity(values in proptest::collection::vec(-10.0f32..10.0, 128 * 64)) {
         let g = PolarGeometry::compact();
@@ -58,8 +57,9 @@ proptest! {
         let src = Array2::from_shape_vec(g.grid_shape(), values).unwrap();
         let mut out = Array2::from_elem(g.grid_shape(), f32::NAN);
         w.warp_into(src.view(), &Isometry3::identity(), f32::NAN, out.view_mut()).unwrap();
+        // Bit for bit: the kernel computes offsets from the target cell, which are exactly 0.
         for (a, b) in src.iter().zip(out.iter()) {
-            prop_assert!((a - b).abs() <= 1e-4, "{} vs {}", a, b);
+            prop_assert_eq!(a.to_bits(), b.to_bits(), "{} vs {}", a, b);
         }
     }
 
@@ -187,4 +187,39 @@ fn forward_translation_shifts_range() {
     w.warp_into(src.view(), &t, 0.0, out.view_mut()).unwrap();
     let r18 = g.nearest_range_bin(18.0).unwrap();
     assert_eq!(argmax(&out), (r18, boresight));
+}
+
+/// Skipping target rows beyond a source's last non-zero row adds exactly what the full warp
+/// adds, for sources that are zero behind a random row and random planar motions.
+#[test]
+fn nonzero_row_skipping_is_exact() {
+    use rand::{Rng, SeedableRng};
+    let g = PolarGeometry::radelft();
+    let w = PolarWarper::new(&g);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..6 {
+        let last = rng.gen_range(0..g.range_bins());
+        let src =
+            Array2::from_shape_fn(
+                g.grid_shape(),
+                |(r, a)| {
+                    if r <= last {
+                        ((r * 7 + a * 13) % 11) as f32 - 5.0
+                    } else {
+                        0.0
+                    }
+                },
+            );
+        let t = planar(rng.gen_range(-3.0..3.0), rng.gen_range(-1.0..1.0), rng.gen_range(-0.1..0.1));
+        let mut full = Array2::from_elem(g.grid_shape(), 1.0f32);
+        let mut skipped = full.clone();
+        w.warp_add_into(src.view(), &t, 0.0, full.view_mut()).unwrap();
+        w.warp_add_nonzero_rows_into(src.view(), &t, Some(last), skipped.view_mut()).unwrap();
+        assert_eq!(full, skipped, "last non-zero row {last}");
+    }
+    // An all-zero source adds nothing.
+    let mut out = Array2::from_elem(g.grid_shape(), 2.0f32);
+    w.warp_add_nonzero_rows_into(Array2::zeros(g.grid_shape()).view(), &planar(1.0, 0.0, 0.0), None, out.view_mut())
+        .unwrap();
+    assert!(out.iter().all(|&v| v == 2.0));
 }

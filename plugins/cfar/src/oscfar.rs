@@ -287,8 +287,8 @@ impl OsCfar2d {
                 for (b, chunk) in mask_row.chunks_exact_mut(LANES).enumerate() {
                     decide_block(row, b * LANES, chunk);
                 }
-                for col in blocks * LANES..cols {
-                    mask_row[col] = decide(row, col);
+                for (col, m) in mask_row.iter_mut().enumerate().skip(blocks * LANES) {
+                    *m = decide(row, col);
                 }
                 mask_row.iter().filter(|&&m| m).count()
             })
