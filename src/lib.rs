@@ -24,10 +24,14 @@
 //!   pose) into an [`Estimate`]: a [`FirstReturn`] per column, a [`ThreeStateGrid`] and, where
 //!   the method has them, a [`FirstReturnDistribution`] or log-odds. Estimators are built by
 //!   name from serde configs through an [`EstimatorRegistry`].
-//! * Renderers turn first returns into grids: polar (soft and hard, thesis eqs. 3.29–3.36),
-//!   Cartesian bird's-eye view, ROS `nav_msgs/OccupancyGrid`.
-//! * Metrics (thesis §3.2.4) compare a prediction with the LiDAR-derived target over the
-//!   [`ValidMask`] only.
+//! * A [`GridRenderer`] turns first returns into grids: [`PolarRenderer`] (soft and hard,
+//!   thesis eqs. 3.29–3.36), [`BevRenderer`] (Cartesian bird's-eye view in the radar frame) and
+//!   [`RosExporter`] (ROS `nav_msgs/OccupancyGrid`); see [`render`].
+//! * [`metrics`] (thesis §3.2.4): an [`Evaluator`] compares a prediction with the LiDAR-derived
+//!   target over the [`ValidMask`] only (IoU_free, IoU_unfree, mIoU, first-return MAE);
+//!   [`SequenceMetrics`] and [`MetricsReport`] give sequence means and a comparison table.
+//! * `testkit` (feature `testkit`): proptest strategies, fixtures and `check_estimator`, the
+//!   conformance suite every estimator plugin runs.
 //!
 //! ## Conventions
 //!
@@ -42,6 +46,7 @@ pub mod accumulate;
 pub mod adc;
 pub mod convert;
 pub mod cube;
+pub mod dataset;
 pub mod error;
 pub mod estimator;
 pub mod first_return;
@@ -49,10 +54,16 @@ pub mod frontend;
 pub mod geometry;
 pub mod grid;
 pub mod ground;
+pub mod labels;
+pub mod metrics;
 pub mod odometry;
+pub mod patchwork;
 pub mod pointcloud;
 pub mod render;
+pub mod renderer;
 pub mod source;
+#[cfg(feature = "testkit")]
+pub mod testkit;
 pub mod warp;
 
 pub use adc::AdcFrame;
@@ -64,16 +75,19 @@ pub use frontend::RadarFrontend;
 pub use geometry::{PolarGeometry, SensorConfig};
 pub use grid::{CellState, SoftGrid, ThreeStateGrid, ValidMask};
 pub use ground::{GroundLabels, GroundSegmenter};
+pub use metrics::{Evaluator, FrameMetrics, MethodSummary, MetricsReport, SequenceMetrics};
 pub use odometry::OdometryTrack;
 pub use pointcloud::PointCloud;
+pub use render::{BevRenderer, BevSpec, PolarRenderer, RosExporter};
+pub use renderer::GridRenderer;
 pub use source::{FrameSource, LidarSweep, RadarData, SensorFrame};
 
 /// The names most programs need.
 pub mod prelude {
     pub use crate::{
         AdcFrame, CellState, Error, Estimate, EstimatorConfig, EstimatorInput, EstimatorRegistry, FirstReturn,
-        FirstReturnDistribution, FrameSource, GroundSegmenter, OccupancyEstimator, OdometryTrack, PointCloud,
-        PolarGeometry, RadarData, RadarFrontend, RdaCube, Result, SensorConfig, SensorFrame, SoftGrid, ThreeStateGrid,
-        ValidMask,
+        FirstReturnDistribution, FrameSource, GridRenderer, GroundSegmenter, OccupancyEstimator, OdometryTrack,
+        PointCloud, PolarGeometry, RadarData, RadarFrontend, RdaCube, Result, SensorConfig, SensorFrame, SoftGrid,
+        ThreeStateGrid, ValidMask,
     };
 }
