@@ -130,3 +130,26 @@ fn registry_builds_cfar_ism_from_json() {
         serde_json::from_str(&serde_json::to_string(&CfarIsmParams::default()).unwrap()).unwrap();
     assert_eq!(round, CfarIsmParams::default());
 }
+
+/// The shared conformance suite (shapes, determinism after `reset()`, wrong-shape rejection),
+/// on both shipped geometries. `cfar-ism` claims the rendered first return as its grid, so the
+/// grid must also be the hard render of its first return — except that no-hit columns are
+/// rendered unknown by default; with `no_hit: free` the output follows DESIGN.md §2 exactly.
+#[test]
+fn conformance_suite() {
+    use radar_ogm::testkit::{check_estimator, check_estimator_with, ConformanceOptions};
+    for g in [PolarGeometry::compact(), PolarGeometry::radelft()] {
+        let mut est = CfarIsm::new(CfarIsmParams::default(), &g).unwrap();
+        let report = check_estimator(&mut est, &g).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(report.with_log_odds, report.frames);
+        if g.name() == "radelft" {
+            // The second variant differs only in rendering; once on the small grid is enough
+            // (keeps the test within the unoptimised test profile's time budget).
+            continue;
+        }
+        let params = CfarIsmParams { no_hit: radar_ogm_cfar::NoHitRendering::Free, ..CfarIsmParams::default() };
+        let mut est = CfarIsm::new(params, &g).unwrap();
+        let options = ConformanceOptions { require_grid_is_hard_render: true, ..ConformanceOptions::default() };
+        check_estimator_with(&mut est, &g, &options).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
