@@ -7,7 +7,8 @@
 //! * `oscfar2d_reference_radelft_rows` — the sort-per-cell reference on a 40-row strip, for scale.
 //! * `warp_radelft` — one polar warp of a 500 × 240 grid.
 //! * `accumulate25_radelft` — warping and summing 25 stored frames.
-//! * `frame_step_radelft` — the whole per-frame `CfarIsm::estimate` with a full 25-frame history:
+//! * `frame_step_radelft` — the whole per-frame `CfarIsm::estimate` with a full 25-frame history
+//!   (the same figures in CPU time as well as wall time: `examples/frame_cpu_time.rs`):
 //!   Doppler integration, both CFAR stages, ISM, accumulation, thresholding, first return.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};

@@ -13,7 +13,9 @@ use ndarray::{Array2, Array3};
 use radar_ogm::accumulate::{LogOddsAccumulator, LogOddsBounds};
 use radar_ogm::warp::PolarWarper;
 use radar_ogm::{EstimatorInput, OccupancyEstimator, PolarGeometry, RdaCube};
-use radar_ogm_cfar::{CfarIsm, CfarIsmParams, OsCfar2d, OsCfar2dParams};
+use radar_ogm_cfar::{
+    CfarIsm, CfarIsmParams, DopplerIntegration, OsCfar1dParams, OsCfar2d, OsCfar2dParams, TwoStageDetector,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp1};
@@ -64,6 +66,19 @@ fn main() {
     let mut mask = Array2::from_elem((nr, na), false);
     measure("2-D OS-CFAR (500×240)", frames, || {
         det.detect_into(power.view(), mask.view_mut()).expect("valid map");
+    });
+
+    let mut integrated = Array2::zeros((nr, na));
+    measure("Doppler integration Σ|X|² (cube)", frames, || {
+        radar_ogm_cfar::oscfar::doppler_integrate_into(cubes[0].view(), DopplerIntegration::PowerSum, &mut integrated)
+            .expect("valid cube");
+    });
+    let mut two_stage =
+        TwoStageDetector::new(OsCfar2dParams::default(), OsCfar1dParams::default(), DopplerIntegration::PowerSum)
+            .expect("defaults are valid");
+    let mut hits = vec![0usize; na];
+    measure("two-stage first hits (cube)", frames, || {
+        two_stage.first_hits_into(cubes[0].view(), &mut hits).expect("valid cube");
     });
 
     let warper = PolarWarper::new(&g);
