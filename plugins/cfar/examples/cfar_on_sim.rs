@@ -28,7 +28,11 @@ fn run(geometry: &str, frames: usize) -> Result<(), Box<dyn std::error::Error>> 
         ("cfar-ism (K=25, no-hit unknown)", CfarIsmParams::default()),
         ("cfar-ism (K=25, no-hit free)", CfarIsmParams { no_hit: NoHitRendering::Free, ..CfarIsmParams::default() }),
         ("cfar-ism (K=1, no-hit unknown)", CfarIsmParams { frames: 1, ..CfarIsmParams::default() }),
+        // Same as the first, but fed a frozen pose: the history is summed without motion
+        // compensation (shows what the warping contributes).
+        ("cfar-ism (K=25, no warping)", CfarIsmParams::default()),
     ];
+    let frozen = variants.len() - 1;
     let mut estimators: Vec<CfarIsm> = variants.iter().map(|(_, p)| CfarIsm::new(*p, &g)).collect::<Result<_, _>>()?;
     let mut sequences: Vec<SequenceMetrics> = variants.iter().map(|(n, _)| SequenceMetrics::new(*n)).collect();
     let (extrinsic, start) = (source.radar_extrinsic(), Instant::now());
@@ -43,9 +47,10 @@ fn run(geometry: &str, frames: usize) -> Result<(), Box<dyn std::error::Error>> 
         let target = labeler.label_sweep(&sweep.cloud)?.first_return;
         let pose = source.odometry().pose_at(frame.timestamp).ok();
         let input = EstimatorInput { cube, timestamp: frame.timestamp, vehicle_pose: pose, radar_extrinsic: extrinsic };
-        for (est, seq) in estimators.iter_mut().zip(sequences.iter_mut()) {
+        let frozen_input = EstimatorInput { vehicle_pose: Some(nalgebra::Isometry3::identity()), ..input };
+        for (i, (est, seq)) in estimators.iter_mut().zip(sequences.iter_mut()).enumerate() {
             let t0 = Instant::now();
-            let estimate = est.estimate(&input)?;
+            let estimate = est.estimate(if i == frozen { &frozen_input } else { &input })?;
             estimate_time += t0.elapsed().as_secs_f64();
             seq.push(evaluator.estimate(&estimate, &target)?);
         }
