@@ -317,3 +317,33 @@ fn invisible_scatterers_contribute_nothing() {
     let up = argmax(&cube_of(&mut model, &[at(10.0, 0.0, 20.0, Vector3::zeros(), 1.0)], 0)).0;
     assert!((20.0 * (up / flat).log10() + 6.02).abs() < 0.05, "{} dB at the half width", 20.0 * (up / flat).log10());
 }
+
+#[test]
+fn psf_truncation_level_is_reported_and_low() {
+    for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
+        let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+        let levels = model.psf_truncation_db();
+        println!("{}: truncation (range, Doppler, azimuth) {levels:.1?} dB", sensor.name);
+        for (axis, level) in ["range", "Doppler", "azimuth"].iter().zip(levels) {
+            assert!(level < -75.0, "{}: {axis} truncation at {level:.1} dB", sensor.name);
+        }
+    }
+}
+
+#[test]
+fn model_can_live_in_a_frame_source() {
+    // The world's FrameSource holds a RadarModel and may be sent across threads.
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<RadarModel>();
+    send_sync::<RadarModelParams>();
+    // The model is reusable across frames and across scatterer counts without reallocation
+    // errors: a large frame after a small one and back.
+    let mut model = RadarModel::new(SensorConfig::compact(), RadarModelParams::default()).unwrap();
+    let many: Vec<Scatterer> = (0..300)
+        .map(|i| at(2.0 + 0.15 * i as f64, -65.0 + 0.43 * i as f64, 0.0, Vector3::new(-3.0, 0.0, 0.0), 1.0))
+        .collect();
+    let a = cube_of(&mut model, &many[..3], 1);
+    let _ = cube_of(&mut model, &many, 1);
+    let b = cube_of(&mut model, &many[..3], 1);
+    assert_eq!(a.as_slice(), b.as_slice());
+}

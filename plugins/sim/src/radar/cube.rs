@@ -44,40 +44,94 @@ pub(crate) struct CubePlan {
     range_k: Vec<Complex32>,
     doppler_k: Vec<Complex32>,
     azimuth_k: Vec<Complex32>,
+    /// The azimuth kernels again as separate real and imaginary parts (the inner loop is a
+    /// split-complex multiply-add that vectorises).
+    azimuth_re: Vec<f32>,
+    azimuth_im: Vec<f32>,
     row_start: Vec<u32>,
     row_fill: Vec<u32>,
     /// (scatterer, range-kernel index) per touched row, grouped by row.
     entries: Vec<(u32, u32)>,
     noise: NoiseTables,
+    /// Azimuth in the array domain: when the ULA is short against the azimuth PSF window
+    /// (compact: 10 elements, windows up to 64 columns), each scatterer adds its M windowed
+    /// element phasors w[p]·e^{j2παp/N} to a per-(row, Doppler) array vector and one M-point
+    /// DFT per touched (row, Doppler) cell gives every column exactly. Same sum as the
+    /// closed-form kernel (W_a is that DFT), cheaper when M < the window, and untruncated.
+    array_mode: bool,
+    ula_len: usize,
+    array_window: Vec<f64>,
+    /// e^{−j2π·i·p/N} for column i (row-major, A × M), split into real and imaginary parts.
+    twiddle_re: Vec<f32>,
+    twiddle_im: Vec<f32>,
+    /// Per-scatterer element phasors (M per scatterer in array mode, 1 otherwise).
+    array_v: Vec<Complex32>,
 }
 
 impl CubePlan {
-    pub(crate) fn new(geometry: &PolarGeometry) -> Self {
+    /// Buffers for a geometry; `ula_len` elements, an `azimuth_fft_size`-point azimuth FFT and
+    /// the widest azimuth PSF window `azimuth_window` (columns) choose the azimuth mode.
+    pub(crate) fn new(
+        geometry: &PolarGeometry,
+        ula_len: usize,
+        azimuth_fft_size: usize,
+        azimuth_window: usize,
+    ) -> Self {
+        let array_mode = 2 * ula_len < azimuth_window.min(geometry.azimuth_bins());
+        let a = geometry.azimuth_bins();
+        let (mut twiddle_re, mut twiddle_im) = (Vec::new(), Vec::new());
+        if array_mode {
+            for i in 0..a {
+                for p in 0..ula_len {
+                    let cycles = ((i * p) % azimuth_fft_size) as f64 / azimuth_fft_size as f64;
+                    let (sn, cs) = (-TAU * cycles).sin_cos();
+                    twiddle_re.push(cs as f32);
+                    twiddle_im.push(sn as f32);
+                }
+            }
+        }
+        let m1 = ula_len as f64 - 1.0;
+        let array_window = (0..ula_len).map(|p| 0.5 * (1.0 - (TAU * p as f64 / m1).cos())).collect();
         CubePlan {
-            row_start: vec![0; geometry.range_bins() + 1],
-            row_fill: vec![0; geometry.range_bins()],
             projections: Vec::new(),
             prepared: Vec::new(),
             range_k: Vec::new(),
             doppler_k: Vec::new(),
             azimuth_k: Vec::new(),
+            azimuth_re: Vec::new(),
+            azimuth_im: Vec::new(),
+            row_start: vec![0; geometry.range_bins() + 1],
+            row_fill: vec![0; geometry.range_bins()],
             entries: Vec::new(),
             noise: NoiseTables::new(),
+            array_mode,
+            ula_len,
+            array_window,
+            twiddle_re,
+            twiddle_im,
+            array_v: Vec::new(),
         }
     }
 }
 
+/// Per-thread row buffers.
+#[derive(Default)]
+struct RowScratch {
+    re: Vec<f32>,
+    im: Vec<f32>,
+    /// Array-domain accumulator (D × M) and which Doppler bins it holds signal in.
+    z: Vec<Complex32>,
+    touched: Vec<bool>,
+}
+
 thread_local! {
     /// One complex (D × A) row accumulator per worker thread, reused across rows and frames.
-    static ROW_SCRATCH: RefCell<Vec<Complex32>> = const { RefCell::new(Vec::new()) };
+    static ROW_SCRATCH: RefCell<RowScratch> = RefCell::new(RowScratch::default());
 }
 
 /// Fill `out` with the kernel over `len` lattice positions from `lo` around the tone at `c`.
 fn fill_kernel(kernel: &AxisKernel, lo: i64, len: usize, c: f64, out: &mut [Complex32]) {
-    for (i, o) in out.iter_mut().take(len).enumerate() {
-        let v = kernel.value((lo + i as i64) as f64 - c);
-        *o = Complex32::new(v.re as f32, v.im as f32);
-    }
+    kernel.fill(lo, len, c, out);
 }
 
 impl RadarModel {
@@ -96,7 +150,7 @@ impl RadarModel {
         let (nr_out, nd_out, na_out) = self.geometry.cube_shape();
         let cutoff = self.params.psf_noise_cutoff * self.cube_noise_std;
         let (rk, dk, ak) = (&self.range_kernel, &self.doppler_kernel, &self.azimuth_kernel);
-        let (lr, ld, la) = (2 * rk.h_cap() + 1, 2 * dk.h_cap() + 1, 2 * ak.h_cap() + 1);
+        let (lr, ld, la) = (rk.win_len(rk.h_cap()), dk.win_len(dk.h_cap()), ak.win_len(ak.h_cap()));
 
         // 1. Validate and project (sequential: cheap, and the error names the first bad one).
         let mut projections = std::mem::take(&mut self.plan.projections);
@@ -118,6 +172,13 @@ impl RadarModel {
         plan.range_k.resize(count * lr, Complex32::default());
         plan.doppler_k.resize(count * ld, Complex32::default());
         plan.azimuth_k.resize(count * la, Complex32::default());
+        plan.azimuth_re.resize(count * la, 0.0);
+        plan.azimuth_im.resize(count * la, 0.0);
+        let array_mode = plan.array_mode;
+        let arr_stride = if array_mode { plan.ula_len } else { 1 };
+        plan.array_v.resize(count * arr_stride, Complex32::default());
+        let array_window = &plan.array_window;
+        let n_az_f = self.sensor.azimuth_fft_size as f64;
 
         // 2. Per scatterer: fractional bins, window widths and the three kernels (parallel).
         let d = self.sensor.element_spacing_wavelengths;
@@ -135,7 +196,9 @@ impl RadarModel {
             .zip(plan.range_k.par_chunks_mut(lr))
             .zip(plan.doppler_k.par_chunks_mut(ld))
             .zip(plan.azimuth_k.par_chunks_mut(la))
-            .for_each(|((((prep, pr), kr), kd), ka)| {
+            .zip(plan.azimuth_re.par_chunks_mut(la).zip(plan.azimuth_im.par_chunks_mut(la)))
+            .zip(plan.array_v.par_chunks_mut(arr_stride))
+            .for_each(|((((((prep, pr), kr), kd), ka), (ka_re, ka_im)), arr)| {
                 let rho = pr.range_m / range_fft_bin - crop;
                 let beta = half_doppler + pr.radial_velocity / doppler_bin;
                 let alpha = geometry.fractional_azimuth_bin_of_sin(pr.dir_y);
@@ -150,15 +213,28 @@ impl RadarModel {
                 let ha = ak.half_width(peak, cutoff);
                 let (r_star, d_star, a_star) = (rho.round() as i64, beta.round() as i64, alpha.round() as i64);
                 let r_lo = r_star - hr as i64;
-                fill_kernel(rk, r_lo, 2 * hr + 1, rho, kr);
-                fill_kernel(dk, d_star - hd as i64, 2 * hd + 1, beta, kd);
-                fill_kernel(ak, a_star - ha as i64, 2 * ha + 1, alpha, ka);
+                fill_kernel(rk, r_lo, rk.win_len(hr), rho, kr);
+                fill_kernel(dk, d_star - hd as i64, dk.win_len(hd), beta, kd);
+                if array_mode {
+                    // w[p]·e^{j2παp/N}, the phase reduced to one turn before the trigonometry.
+                    for (p, (v, w)) in arr.iter_mut().zip(array_window).enumerate() {
+                        let cycles = (alpha * p as f64 / n_az_f).rem_euclid(1.0);
+                        let z = Complex64::from_polar(*w, TAU * cycles);
+                        *v = Complex32::new(z.re as f32, z.im as f32);
+                    }
+                } else {
+                    fill_kernel(ak, a_star - ha as i64, ak.win_len(ha), alpha, ka);
+                    for ((z, re), im) in ka.iter().zip(ka_re.iter_mut()).zip(ka_im.iter_mut()).take(ak.win_len(ha)) {
+                        *re = z.re;
+                        *im = z.im;
+                    }
+                }
                 *prep = Prepared {
                     amp: Complex32::new(amp.re as f32, amp.im as f32),
                     peak_rest_rd: (amp_abs * hd0 * ha0) as f32,
                     peak_rest_a: (amp_abs * ha0) as f32,
                     r_lo,
-                    r_len: (2 * hr + 1) as u32,
+                    r_len: rk.win_len(hr) as u32,
                     d_star,
                     hd: hd as u32,
                     a_star,
@@ -201,9 +277,19 @@ impl RadarModel {
         let cutoff32 = cutoff;
         cube.as_slice_mut().par_chunks_mut(row_len).enumerate().for_each(|(row, out)| {
             ROW_SCRATCH.with(|cell| {
-                let mut scratch = cell.borrow_mut();
-                scratch.clear();
-                scratch.resize(row_len, Complex32::new(0.0, 0.0));
+                let mut guard = cell.borrow_mut();
+                let RowScratch { re: acc_re, im: acc_im, z: arr_acc, touched } = &mut *guard;
+                acc_re.clear();
+                acc_re.resize(row_len, 0.0);
+                acc_im.clear();
+                acc_im.resize(row_len, 0.0);
+                let m = plan.ula_len;
+                if array_mode {
+                    arr_acc.clear();
+                    arr_acc.resize(nd_out * m, Complex32::new(0.0, 0.0));
+                    touched.clear();
+                    touched.resize(nd_out, false);
+                }
                 let lo = plan.row_start[row] as usize;
                 let hi = plan.row_start[row + 1] as usize;
                 for &(s, k_idx) in &plan.entries[lo..hi] {
@@ -214,28 +300,67 @@ impl RadarModel {
                     let kr_abs = krv.norm() as f64;
                     let hd = dk.half_width(p.peak_rest_rd as f64 * kr_abs, cutoff32).min(p.hd as usize);
                     let kd_row = &plan.doppler_k[s * ld + (p.hd as usize - hd)..];
-                    let ka_all = &plan.azimuth_k[s * la..];
-                    cyclic_runs(p.d_star - hd as i64, 2 * hd + 1, n_doppler, nd_out, |b0, off, l| {
+                    let (kre_all, kim_all) = (&plan.azimuth_re[s * la..], &plan.azimuth_im[s * la..]);
+                    if array_mode {
+                        let v = &plan.array_v[s * m..(s + 1) * m];
+                        cyclic_runs(p.d_star - hd as i64, dk.win_len(hd), n_doppler, nd_out, |b0, off, l| {
+                            for i in 0..l {
+                                let c2 = base * kd_row[off + i];
+                                for (z, vp) in arr_acc[(b0 + i) * m..(b0 + i + 1) * m].iter_mut().zip(v) {
+                                    *z += c2 * vp;
+                                }
+                                touched[b0 + i] = true;
+                            }
+                        });
+                        continue;
+                    }
+                    cyclic_runs(p.d_star - hd as i64, dk.win_len(hd), n_doppler, nd_out, |b0, off, l| {
                         for i in 0..l {
                             let kdv = kd_row[off + i];
                             let c2 = base * kdv;
                             let local = p.peak_rest_a as f64 * kr_abs * kdv.norm() as f64;
                             let ha = ak.half_width(local, cutoff32).min(p.ha as usize);
-                            let ka_row = &ka_all[(p.ha as usize - ha)..];
-                            let acc_row = &mut scratch[(b0 + i) * na_out..(b0 + i + 1) * na_out];
-                            cyclic_runs(p.a_star - ha as i64, 2 * ha + 1, n_azimuth, na_out, |a0, aoff, al| {
-                                for (acc, k) in acc_row[a0..a0 + al].iter_mut().zip(&ka_row[aoff..aoff + al]) {
-                                    *acc += c2 * k;
+                            let shift = p.ha as usize - ha;
+                            let (kre_row, kim_row) = (&kre_all[shift..], &kim_all[shift..]);
+                            let cells = (b0 + i) * na_out..(b0 + i + 1) * na_out;
+                            let (are_row, aim_row) = (&mut acc_re[cells.clone()], &mut acc_im[cells]);
+                            let (cr, ci) = (c2.re, c2.im);
+                            cyclic_runs(p.a_star - ha as i64, ak.win_len(ha), n_azimuth, na_out, |a0, aoff, al| {
+                                let (ar, ai) = (&mut are_row[a0..a0 + al], &mut aim_row[a0..a0 + al]);
+                                let (kr, ki) = (&kre_row[aoff..aoff + al], &kim_row[aoff..aoff + al]);
+                                for ((a_re, a_im), (&k_re, &k_im)) in
+                                    ar.iter_mut().zip(ai.iter_mut()).zip(kr.iter().zip(ki))
+                                {
+                                    *a_re += cr * k_re - ci * k_im;
+                                    *a_im += cr * k_im + ci * k_re;
                                 }
                             });
                         }
                     });
                 }
+                if array_mode {
+                    // One M-point DFT per touched Doppler bin gives every column.
+                    for b in (0..nd_out).filter(|&b| touched[b]) {
+                        let zb = &arr_acc[b * m..(b + 1) * m];
+                        for col in 0..na_out {
+                            let (tr, ti) =
+                                (&plan.twiddle_re[col * m..(col + 1) * m], &plan.twiddle_im[col * m..(col + 1) * m]);
+                            let (mut sr, mut si) = (0.0f32, 0.0f32);
+                            for ((z, &t_re), &t_im) in zb.iter().zip(tr).zip(ti) {
+                                sr += z.re * t_re - z.im * t_im;
+                                si += z.re * t_im + z.im * t_re;
+                            }
+                            acc_re[b * na_out + col] = sr;
+                            acc_im[b * na_out + col] = si;
+                        }
+                    }
+                }
                 if sigma > 0.0 {
                     // One draw per cell, whether or not the cell holds signal, so the stream
                     // (and the bytes) depend only on (seed, row).
                     let mut r = Xoshiro256pp::new(seed, row as u64);
-                    for (o, z) in out.iter_mut().zip(scratch.iter()) {
+                    for ((o, &zr), &zi) in out.iter_mut().zip(acc_re.iter()).zip(acc_im.iter()) {
+                        let z = Complex32::new(zr, zi);
                         let bits = r.next_u64();
                         let rho = sigma * tables.rayleigh((bits >> 32) as u32);
                         *o = if z.re == 0.0 && z.im == 0.0 {
@@ -246,8 +371,8 @@ impl RadarModel {
                         };
                     }
                 } else {
-                    for (o, z) in out.iter_mut().zip(scratch.iter()) {
-                        *o = z.norm();
+                    for ((o, &zr), &zi) in out.iter_mut().zip(acc_re.iter()).zip(acc_im.iter()) {
+                        *o = zr.hypot(zi);
                     }
                 }
             });
@@ -279,9 +404,9 @@ impl RadarModel {
             let (hr, hd, ha) = (rk.h_cap(), dk.h_cap(), ak.h_cap());
             let (r_lo, d_lo, a_lo) =
                 (rho.round() as i64 - hr as i64, beta.round() as i64 - hd as i64, alpha.round() as i64 - ha as i64);
-            let mut kr = vec![Complex32::default(); 2 * hr + 1];
-            let mut kd = vec![Complex32::default(); 2 * hd + 1];
-            let mut ka = vec![Complex32::default(); 2 * ha + 1];
+            let mut kr = vec![Complex32::default(); rk.win_len(hr)];
+            let mut kd = vec![Complex32::default(); dk.win_len(hd)];
+            let mut ka = vec![Complex32::default(); ak.win_len(ha)];
             fill_kernel(rk, r_lo, kr.len(), rho, &mut kr);
             fill_kernel(dk, d_lo, kd.len(), beta, &mut kd);
             fill_kernel(ak, a_lo, ka.len(), alpha, &mut ka);

@@ -94,7 +94,12 @@ impl RadarModel {
         let cube_noise_std = params.noise_std_adc * r2.sqrt() / sensor.range_fft_size as f64 * d2.sqrt()
             / sensor.doppler_fft_size as f64
             * a2.sqrt();
-        let plan = CubePlan::new(&geometry);
+        let plan = CubePlan::new(
+            &geometry,
+            ula.len(),
+            sensor.azimuth_fft_size,
+            azimuth_kernel.win_len(azimuth_kernel.h_cap()),
+        );
         Ok(RadarModel {
             wavelength_m: sensor.wavelength_m(),
             range_fft_bin_m: sensor.range_bin_m(),
@@ -154,10 +159,9 @@ impl RadarModel {
     }
 
     /// The largest PSF value left out by the truncation cap, relative to the peak, in dB, for
-    /// the (range, Doppler, azimuth) axes.
+    /// the (range, Doppler, azimuth) axes; −∞ where the window spans the whole FFT period.
     pub fn psf_truncation_db(&self) -> [f64; 3] {
-        [&self.range_kernel, &self.doppler_kernel, &self.azimuth_kernel]
-            .map(|k| 20.0 * k.cap_level().max(1e-300).log10())
+        [&self.range_kernel, &self.doppler_kernel, &self.azimuth_kernel].map(|k| 20.0 * k.cap_level().log10())
     }
 
     fn adc_amplitude(&self, rcs_m2: f64, range_m: f64, gain: f64) -> f64 {
