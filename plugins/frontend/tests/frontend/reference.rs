@@ -91,3 +91,30 @@ fn odd_sizes_and_even_tx_match_naive() {
     assert_eq!(s.virtual_array.overlap_pairs().len(), 3);
     compare(&s, FrontendParams::default(), NaiveOptions { tdma: true, devkit_offset: true });
 }
+
+/// Scratch reuse: a frontend that processed another frame in between gives bit-identical
+/// output, and so does one built inside a single-thread pool (fewer scratch slots than workers).
+#[test]
+fn repeated_frames_are_bit_identical() {
+    use radar_ogm::{RadarFrontend, RdaCube};
+    use radar_ogm_frontend::CascadeFrontend;
+    let s = SensorConfig::compact();
+    let a = frame(&s);
+    let b = simulate(&s, &[Target::new(range_of_row(&s, 33.0), 3.0, 0.2)], 0.2, 99);
+    let mut fe = CascadeFrontend::new(s.clone(), FrontendParams::default()).unwrap();
+    let mut first = RdaCube::zeros(fe.geometry());
+    let mut other = RdaCube::zeros(fe.geometry());
+    let mut again = RdaCube::zeros(fe.geometry());
+    fe.process(&a, &mut first).unwrap();
+    let fold_first = fe.doppler_fold().to_owned();
+    fe.process(&b, &mut other).unwrap();
+    assert_ne!(first, other);
+    fe.process(&a, &mut again).unwrap();
+    assert_eq!(first, again);
+    assert_eq!(fold_first, fe.doppler_fold());
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let mut single = pool.install(|| CascadeFrontend::new(s.clone(), FrontendParams::default()).unwrap());
+    let mut out = RdaCube::zeros(single.geometry());
+    single.process(&a, &mut out).unwrap();
+    assert_eq!(first, out);
+}
