@@ -172,6 +172,7 @@ impl TdmaPlan {
     /// nearest hypothesis (as [`nearest_hypothesis`](Self::nearest_hypothesis)) in
     /// `votes[b0·T + h]`. `arg` is scratch of length D. The first loop is branch-free and
     /// vectorises; the exact atan2 runs only within 1e-3 of a half-way point.
+    #[inline(always)]
     pub fn vote(&self, sums: &[Complex32], votes: &mut [u16], arg: &mut [f32]) {
         let t = self.tx_slots;
         let scale = -(t as f32) / std::f32::consts::TAU;
@@ -195,7 +196,7 @@ impl TdmaPlan {
 
 /// atan2 to about 1e-5 rad (octant reduction and an odd polynomial on [0, 1]); returns 0 for
 /// (0, 0) like the exact function with +0.
-#[inline]
+#[inline(always)]
 fn fast_atan2(y: f32, x: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, PI};
     let (ax, ay) = (x.abs(), y.abs());
@@ -555,100 +556,117 @@ impl CascadeFrontend {
 
     /// Stage 2: Doppler FFT, TDMA correction, azimuth FFT, magnitude, per range tile.
     fn tile_stage(&self, out: &mut RdaCube, fold_slice: &mut [i16]) {
+        let (_, d_bins, a_bins) = self.geometry.cube_shape();
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+        out.as_slice_mut()
+            .par_chunks_mut(RANGE_TILE * d_bins * a_bins)
+            .zip(fold_slice.par_chunks_mut(RANGE_TILE * d_bins))
+            .enumerate()
+            .for_each(|(tile, (out_tile, fold_tile))| {
+                let mut guard = lock(&self.tile_pool);
+                let sc = &mut *guard;
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU supports AVX2 and FMA (checked above).
+                    unsafe { self.tile_avx2(tile, out_tile, fold_tile, sc) };
+                    return;
+                }
+                self.tile(tile, out_tile, fold_tile, sc);
+            });
+    }
+
+    /// [`tile`](Self::tile) compiled with AVX2 + FMA: the crate is built for baseline x86-64,
+    /// and this lets the gathers, the TDMA vote and the magnitudes use wider vectors (about
+    /// 10 % less CPU per RaDelft frame). Same arithmetic up to FMA rounding.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn tile_avx2(&self, tile: usize, out_tile: &mut [f32], fold_tile: &mut [i16], sc: &mut TileScratch) {
+        self.tile(tile, out_tile, fold_tile, sc)
+    }
+
+    /// Stage 2 for one range tile: Doppler FFT, TDMA, azimuth FFT, magnitude.
+    #[inline(always)]
+    fn tile(&self, tile: usize, out_tile: &mut [f32], fold_tile: &mut [i16], sc: &mut TileScratch) {
+        let this = self;
         let s = &self.sensor;
         let (r_bins, d_bins, a_bins) = self.geometry.cube_shape();
         let (n_loops, nd, na) = (s.chirp_loops, s.doppler_fft_size, s.azimuth_fft_size);
         let t_slots = s.tx_slots();
         let c_used = self.used.len();
         let tdma_on = self.params.tdma_correction;
-        let this = self;
-        let spectra = &this.range_spectra;
-        let out_slice = out.as_slice_mut();
-        out_slice
-            .par_chunks_mut(RANGE_TILE * d_bins * a_bins)
-            .zip(fold_slice.par_chunks_mut(RANGE_TILE * d_bins))
-            .enumerate()
-            .for_each(|(tile, (out_tile, fold_tile))| {
-                let r0 = tile * RANGE_TILE;
-                let rows = (r_bins - r0).min(RANGE_TILE);
-                let mut guard = lock(&this.tile_pool);
-                let sc = &mut *guard;
-                // Gather [r][c][loop] with the scaled Doppler window, zero padded to nd.
-                let block = &spectra[tile * n_loops * c_used * RANGE_TILE..(tile + 1) * n_loops * c_used * RANGE_TILE];
-                for l in 0..n_loops {
-                    let w = this.doppler_window[l];
-                    for c in 0..c_used {
-                        let src = &block[(l * c_used + c) * RANGE_TILE..(l * c_used + c) * RANGE_TILE + rows];
-                        for (ri, &x) in src.iter().enumerate() {
-                            sc.doppler[(ri * c_used + c) * nd + l] = x * w;
-                        }
-                    }
+        let spectra = &self.range_spectra;
+        let r0 = tile * RANGE_TILE;
+        let rows = (r_bins - r0).min(RANGE_TILE);
+        // Gather [r][c][loop] with the scaled Doppler window, zero padded to nd.
+        let block = &spectra[tile * n_loops * c_used * RANGE_TILE..(tile + 1) * n_loops * c_used * RANGE_TILE];
+        for l in 0..n_loops {
+            let w = this.doppler_window[l];
+            for c in 0..c_used {
+                let src = &block[(l * c_used + c) * RANGE_TILE..(l * c_used + c) * RANGE_TILE + rows];
+                for (ri, &x) in src.iter().enumerate() {
+                    sc.doppler[(ri * c_used + c) * nd + l] = x * w;
                 }
-                let lines = &mut sc.doppler[..rows * c_used * nd];
-                if n_loops < nd {
-                    for line in lines.chunks_exact_mut(nd) {
-                        line[n_loops..].fill(Complex32::new(0.0, 0.0));
-                    }
-                }
-                this.doppler_fft.process_with_scratch(lines, &mut sc.doppler_fft);
+            }
+        }
+        let lines = &mut sc.doppler[..rows * c_used * nd];
+        if n_loops < nd {
+            for line in lines.chunks_exact_mut(nd) {
+                line[n_loops..].fill(Complex32::new(0.0, 0.0));
+            }
+        }
+        this.doppler_fft.process_with_scratch(lines, &mut sc.doppler_fft);
 
-                for ri in 0..rows {
-                    let rd = &sc.doppler[ri * c_used * nd..(ri + 1) * c_used * nd];
-                    let fold_row = &mut fold_tile[ri * d_bins..(ri + 1) * d_bins];
-                    if tdma_on {
-                        this.tdma_row(
-                            rd,
-                            &mut sc.overlap_sum,
-                            &mut sc.votes,
-                            &mut sc.hypothesis,
-                            &mut sc.correction,
-                            fold_row,
-                        );
-                    } else {
-                        for (b0, f) in fold_row.iter_mut().enumerate() {
-                            *f = (b0 + 1) as i16;
-                        }
+        for ri in 0..rows {
+            let rd = &sc.doppler[ri * c_used * nd..(ri + 1) * c_used * nd];
+            let fold_row = &mut fold_tile[ri * d_bins..(ri + 1) * d_bins];
+            if tdma_on {
+                this.tdma_row(rd, &mut sc.overlap_sum, &mut sc.votes, &mut sc.hypothesis, &mut sc.correction, fold_row);
+            } else {
+                for (b0, f) in fold_row.iter_mut().enumerate() {
+                    *f = (b0 + 1) as i16;
+                }
+            }
+            // Corrected, windowed ULA lines [d][e].
+            let e_count = this.ula.len();
+            for (e, (&c, &slot)) in this.ula.iter().zip(&this.ula_slot).enumerate() {
+                let line = &rd[c * nd..(c + 1) * nd];
+                let w = this.azimuth_window[e];
+                if tdma_on {
+                    for (b0, &x) in line.iter().enumerate() {
+                        sc.azimuth[b0 * na + e] = x * (sc.correction[b0 * t_slots + slot] * w);
                     }
-                    // Corrected, windowed ULA lines [d][e].
-                    let e_count = this.ula.len();
-                    for (e, (&c, &slot)) in this.ula.iter().zip(&this.ula_slot).enumerate() {
-                        let line = &rd[c * nd..(c + 1) * nd];
-                        let w = this.azimuth_window[e];
-                        if tdma_on {
-                            for (b0, &x) in line.iter().enumerate() {
-                                sc.azimuth[b0 * na + e] = x * (sc.correction[b0 * t_slots + slot] * w);
-                            }
-                        } else {
-                            for (b0, &x) in line.iter().enumerate() {
-                                sc.azimuth[b0 * na + e] = x * w;
-                            }
-                        }
-                    }
-                    if e_count < na {
-                        for line in sc.azimuth.chunks_exact_mut(na) {
-                            line[e_count..].fill(Complex32::new(0.0, 0.0));
-                        }
-                    }
-                    this.azimuth_fft.process_with_scratch(&mut sc.azimuth, &mut sc.azimuth_fft);
-                    let out_row = &mut out_tile[ri * d_bins * a_bins..(ri + 1) * d_bins * a_bins];
-                    for b0 in 0..d_bins {
-                        let spectrum = &sc.azimuth[b0 * na..(b0 + 1) * na];
-                        let dst = &mut out_row[b0 * a_bins..(b0 + 1) * a_bins];
-                        // sqrt(re² + im²), not `norm()` (libm hypot is several times slower; the
-                        // magnitudes are far from f32 overflow).
-                        let start = this.sensor.azimuth_crop.start;
-                        for (o, x) in dst.iter_mut().zip(&spectrum[start..start + a_bins]) {
-                            *o = (x.re * x.re + x.im * x.im).sqrt();
-                        }
+                } else {
+                    for (b0, &x) in line.iter().enumerate() {
+                        sc.azimuth[b0 * na + e] = x * w;
                     }
                 }
-            });
+            }
+            if e_count < na {
+                for line in sc.azimuth.chunks_exact_mut(na) {
+                    line[e_count..].fill(Complex32::new(0.0, 0.0));
+                }
+            }
+            this.azimuth_fft.process_with_scratch(&mut sc.azimuth, &mut sc.azimuth_fft);
+            let out_row = &mut out_tile[ri * d_bins * a_bins..(ri + 1) * d_bins * a_bins];
+            for b0 in 0..d_bins {
+                let spectrum = &sc.azimuth[b0 * na..(b0 + 1) * na];
+                let dst = &mut out_row[b0 * a_bins..(b0 + 1) * a_bins];
+                // sqrt(re² + im²), not `norm()` (libm hypot is several times slower; the
+                // magnitudes are far from f32 overflow).
+                let start = this.sensor.azimuth_crop.start;
+                for (o, x) in dst.iter_mut().zip(&spectrum[start..start + a_bins]) {
+                    *o = (x.re * x.re + x.im * x.im).sqrt();
+                }
+            }
+        }
     }
 
     /// TDMA hypothesis test and correction factors for one range row.
     ///
     /// `rd` is [c][Doppler FFT output]; writes `correction[b0][slot] = e^{−j·slot·Δφ(b0, h*)}`
     /// and the devkit Doppler fold per shifted bin.
+    #[inline(always)]
     fn tdma_row(
         &self,
         rd: &[Complex32],
