@@ -1,10 +1,141 @@
 //! `radar-ogm simulate`: Write a synthetic dataset (DESIGN.md §4) of N scenes × M frames.
+//!
+//! One folder per scene, `scene_1` … `scene_N`, preset by scene number (1 open-road,
+//! 2 suburban-trees, 3 urban-canyon, 4 campus-cyclists, 5 parking-lot, 6 junction-traffic,
+//! 7 mixed; split train 1, 3, 4, 5, 7 / val 2 / test 6). Each holds `cubes.npy`,
+//! `timestamps.npy`, `poses.npy` (the noisy odometry at the radar timestamps), `scene.json`,
+//! the LiDAR sweeps under `lidar/` (`--save-lidar`, on by default, so `radar-ogm label` can
+//! label them) and, with `--labels truth` (the default), `first_return.npy` and
+//! `valid_mask.npy` computed from the simulator's per-point truth with the thesis' label rule
+//! (objects 0.1–2.5 m above the true road). `radar-ogm label` overwrites them with labels from
+//! the LiDAR pipeline.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::ArgAction;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use radar_ogm::dataset::{pose_to_row, write_labels, SceneMeta, SceneWriter};
+use radar_ogm::geometry::SensorConfig;
+use radar_ogm::{FirstReturn, FrameSource, LidarSweep, PointCloud, RdaCube, ValidMask};
+use radar_ogm_sim::realism::first_return_from_truth;
+use radar_ogm_sim::scene::presets::Split;
+use radar_ogm_sim::scene::Preset;
+use radar_ogm_sim::{SimConfig, SimSource};
 
 /// Write a synthetic dataset (DESIGN.md §4) of N scenes × M frames.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Radar geometry: `compact` or `radelft`.
+    #[arg(long, default_value = "compact")]
+    pub geometry: String,
+    /// Number of scenes (1..7): scenes 1..N.
+    #[arg(long, default_value_t = 7)]
+    pub scenes: usize,
+    /// Frames per scene.
+    #[arg(long, default_value_t = 100)]
+    pub frames: usize,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Save the LiDAR sweeps (`lidar/NNNNNN.npy`, LiDAR frame).
+    #[arg(long, default_value_t = true, action = ArgAction::Set)]
+    pub save_lidar: bool,
+    /// Labels to write: `truth` (from the simulator's point truth) or `none`.
+    #[arg(long, default_value = "truth")]
+    pub labels: String,
+    /// Optional JSON file with a base `SimConfig` (geometry, preset, seed and frames are
+    /// overridden by the flags).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
 
 /// Run the command.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`radar-ogm simulate` is not implemented yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(1..=7).contains(&args.scenes) {
+        anyhow::bail!("--scenes must be in 1..7, got {}", args.scenes);
+    }
+    let truth_labels = match args.labels.as_str() {
+        "truth" => true,
+        "none" => false,
+        other => anyhow::bail!("--labels must be `truth` or `none`, got `{other}`"),
+    };
+    let base: SimConfig = match &args.config {
+        Some(p) => serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+            .with_context(|| format!("parsing {}", p.display()))?,
+        None => SimConfig::default(),
+    };
+    let sensor = SensorConfig::by_name(&args.geometry)?;
+    let bar = ProgressBar::new((args.scenes * args.frames) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:24} [{bar:40}] {pos}/{len} frames, {elapsed} elapsed, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    for n in 1..=args.scenes {
+        let preset = Preset::from_scene_number(n)?;
+        bar.set_message(format!("scene_{n} {}", preset.name()));
+        let mut cfg = base.clone();
+        cfg.geometry = args.geometry.clone();
+        cfg.preset = preset;
+        cfg.seed = args.seed;
+        cfg.frames = args.frames;
+        cfg.lidar.enabled = args.save_lidar || truth_labels;
+        let mut src = SimSource::new(cfg.clone()).with_context(|| format!("building scene {n} ({})", preset.name()))?;
+        let geometry = src.geometry().clone();
+        let mut meta = SceneMeta::new(format!("scene_{n}"), geometry.clone(), args.frames);
+        meta.sensor = Some(sensor.clone());
+        meta.radar_extrinsic = pose_to_row(&src.radar_extrinsic());
+        meta.lidar_extrinsic = pose_to_row(&src.lidar_extrinsic());
+        meta.split = Some(
+            match preset.split() {
+                Split::Train => "train",
+                Split::Validation => "val",
+                Split::Test => "test",
+            }
+            .into(),
+        );
+        meta.provenance = serde_json::json!({
+            "generator": "radar-ogm-sim",
+            "preset": preset.name(),
+            "scene_number": n,
+            "seed": args.seed,
+            "labels": if truth_labels { "simulator truth: objects 0.1-2.5 m above the true road, nearest bin" } else { "none" },
+            "poses": "odometry (noisy) at the radar timestamps",
+            "config": serde_json::to_value(&cfg)?,
+        });
+        let dir = args.out.join(format!("scene_{n}"));
+        let mut writer = SceneWriter::create(&dir, meta)?;
+        let mut cube = RdaCube::zeros(&geometry);
+        let lidar_to_radar = src.radar_extrinsic().inverse() * src.lidar_extrinsic();
+        let mut labels = Vec::with_capacity(args.frames);
+        let mut fr = Vec::new();
+        for k in 0..args.frames {
+            src.render_frame(k, Some(&mut cube), None)?;
+            let t = src.frame_time(k);
+            let pose = src.odometry().pose_at(t)?;
+            writer.push_frame(&cube, t, &pose)?;
+            if let (Some(points), Some(truth)) = (src.last_lidar_points(), src.last_lidar_truth()) {
+                if truth_labels {
+                    first_return_from_truth(points, truth, &lidar_to_radar, &geometry, &mut fr);
+                    labels.push(FirstReturn::new(fr.clone(), geometry.range_bins())?);
+                }
+                if args.save_lidar {
+                    let sweep = LidarSweep { timestamp: src.lidar_time(k), cloud: PointCloud::new(points.to_vec())? };
+                    writer.push_lidar(k, &sweep)?;
+                }
+            }
+            bar.inc(1);
+        }
+        writer.finish()?;
+        if truth_labels {
+            write_labels(&dir, &labels, &ValidMask::from_geometry(&geometry))?;
+        }
+    }
+    bar.finish_with_message("done");
+    eprintln!("wrote {} scene(s) to {}", args.scenes, args.out.display());
+    Ok(())
 }

@@ -424,6 +424,9 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let centre =
         Arc::new(Path::from_segments([0.0, 0.0], start_heading, &route_segments(preset, length, &mut rng), 0.5));
     let hw = sp.half_width;
+    // Cars parked along the kerb get their own 2.2 m lane outside the driving lanes.
+    let parking_lane = if sp.parked_per_100m > 0.0 && !sp.parking_rows { 2.2 } else { 0.0 };
+    let edge = hw + parking_lane;
     let ego_route = Arc::new(centre.offset(-0.5 * hw));
     let od = params.object_density;
     let ad = params.actor_density;
@@ -441,7 +444,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     }
     let cross_half = 3.5;
     let clear = |s: f64, margin: f64| junctions.iter().all(|j| (s - j).abs() > cross_half + margin);
-    let mut roads = vec![Road { centreline: centre.clone(), half_width_m: hw }];
+    let mut roads = vec![Road { centreline: centre.clone(), half_width_m: edge }];
 
     // Terrain: grade along the start heading, a long wave and speed humps across the road.
     let (gs, gc) = start_heading.sin_cos();
@@ -465,7 +468,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             along: [-p.heading.sin(), p.heading.cos()],
             height_m: rng.gen_range(0.05..0.09),
             half_width_m: rng.gen_range(1.8..2.5),
-            half_length_m: hw,
+            half_length_m: edge,
         });
     }
     let terrain = Terrain::new(
@@ -483,7 +486,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             while s < total {
                 if clear(s, 1.0) {
-                    let (p, h) = along(&centre, s + 0.5, side * (hw + 0.1));
+                    let (p, h) = along(&centre, s + 0.5, side * (edge + 0.1));
                     b.add_static(
                         ObjectClass::Kerb,
                         vec![block(ObjectClass::Kerb, 0.0, 0.0, -0.2, 0.12, 1.0, 0.2)],
@@ -505,7 +508,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     && clear(s, 8.0)
                     && clear(s + len, 8.0)
                 {
-                    let off = hw + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
+                    let off = edge + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
                     let (p, h) = along(&centre, mid, side * off);
                     let height = rng.gen_range(h_r[0]..h_r[1]);
                     b.add_static(
@@ -516,7 +519,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     );
                     // Front hedges of houses (suburban).
                     if sp.hedge_prob > 0.0 && rng.gen_bool(sp.hedge_prob) {
-                        let (hp, hh) = along(&centre, mid, side * (hw + sp.hedge_offset));
+                        let (hp, hh) = along(&centre, mid, side * (edge + sp.hedge_offset));
                         let hheight = rng.gen_range(1.0..1.9);
                         b.add_static(
                             ObjectClass::Hedge,
@@ -541,7 +544,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 let len = rng.gen_range(8.0..25.0);
                 if rng.gen_bool(sp.hedge_prob * od.min(1.0)) {
-                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (hw + sp.hedge_offset));
+                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (edge + sp.hedge_offset));
                     b.add_static(
                         ObjectClass::Hedge,
                         vec![block(ObjectClass::Hedge, 0.0, 0.0, -0.2, 1.6, len, 1.2)],
@@ -579,7 +582,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                 if !clear(s, 6.0) {
                     continue;
                 }
-                let (p, h) = along(&centre, s, side * (hw - 1.0));
+                let (p, h) = along(&centre, s, side * (hw + 0.5 * parking_lane + rng.gen_range(-0.1..0.1)));
                 let yaw = h + if side > 0.0 { PI } else { 0.0 } + rng.gen_range(-0.04..0.04);
                 if b.objects.iter().rev().take(40).any(|o| {
                     o.class == ObjectClass::Car
@@ -600,7 +603,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = rng.gen_range(0.0..spacing);
             while s < total {
                 if clear(s, 3.0) && rng.gen_bool((0.85 * od).min(1.0)) {
-                    let off = hw + sp.tree_offset + rng.gen_range(-0.5..0.5);
+                    let off = edge + sp.tree_offset + rng.gen_range(-0.5..0.5);
                     let (p, _) = along(&centre, s, side * off);
                     b.add_static(
                         ObjectClass::TreeTrunk,
@@ -617,7 +620,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = rng.gen_range(0.0..spacing) + if side > 0.0 { 0.0 } else { 0.5 * spacing };
             while s < total {
                 if clear(s, 1.0) && rng.gen_bool(od.min(1.0)) {
-                    let off = hw + sp.sidewalk.min(1.0) + 0.5;
+                    let off = edge + sp.sidewalk.min(1.0) + 0.5;
                     let (p, _) = along(&centre, s, side * off);
                     b.add_static(
                         ObjectClass::Pole,
@@ -631,9 +634,20 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         }
         // Guard rail on the right-hand side: 4 m beams on posts every 4 m.
         if sp.guard_rail && side < 0.0 && od > 0.0 {
+            // Intermittent runs (embankments, bridges), 2.5 m shoulder.
             let mut s = 0.0;
+            let mut run_end = 0.0;
+            let mut present = rng.gen_bool(0.5);
             while s < total {
-                let (p, h) = along(&centre, s + 2.0, side * (hw + 1.2));
+                if s >= run_end {
+                    present = !present;
+                    run_end = s + if present { rng.gen_range(40.0..120.0) } else { rng.gen_range(40.0..150.0) };
+                }
+                if !present {
+                    s += 4.0;
+                    continue;
+                }
+                let (p, h) = along(&centre, s + 2.0, side * (hw + 2.5));
                 let parts = vec![
                     block(ObjectClass::GuardRail, 0.0, 0.0, 0.45, 0.78, 4.0, 0.12),
                     block(ObjectClass::GuardRail, -1.9, 0.08, -0.2, 0.75, 0.12, 0.12),
@@ -647,7 +661,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             while s < total {
                 if clear(s, 2.0) && rng.gen_bool((0.8 * od).min(1.0)) {
-                    let (p, h) = along(&centre, s + 2.5, side * (hw + off));
+                    let (p, h) = along(&centre, s + 2.5, side * (edge + off));
                     b.add_static(
                         ObjectClass::Fence,
                         vec![block(ObjectClass::Fence, 0.0, 0.0, 0.0, 1.8, 5.0, 0.05)],
@@ -671,7 +685,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         if let (Some((setback, len_r, depth, h_r, _)), true) = (sp.buildings, od > 0.0) {
             for side in [1.0f64, -1.0] {
                 for half in [1.0f64, -1.0] {
-                    let mut d = hw + sp.sidewalk + setback + 1.0;
+                    let mut d = edge + sp.sidewalk + setback + 1.0;
                     while d < 60.0 {
                         let len = rng.gen_range(len_r[0]..len_r[1]).min(20.0);
                         let mid = 70.0 + half * (d + 0.5 * len);
@@ -742,8 +756,8 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         if rng.gen_bool(0.25) {
             // Crossing the road, starting after a wait.
             let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            let (a, _) = along(&centre, s, side * (hw + 1.5));
-            let (c, _) = along(&centre, s + rng.gen_range(-2.0..2.0), -side * (hw + 1.5));
+            let (a, _) = along(&centre, s, side * (edge + 1.5));
+            let (c, _) = along(&centre, s + rng.gen_range(-2.0..2.0), -side * (edge + 1.5));
             b.add(
                 ObjectClass::Pedestrian,
                 pedestrian_parts(),
@@ -751,7 +765,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             );
         } else {
             let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            let walk = centre.offset(side * (hw + 0.3 + 0.6 * sp.sidewalk.max(1.5)));
+            let walk = centre.offset(side * (edge + 0.3 + 0.6 * sp.sidewalk.max(1.5)));
             let path = if rng.gen_bool(0.5) { walk } else { walk.reversed() };
             b.add(ObjectClass::Pedestrian, pedestrian_parts(), Motion::Path { path: Arc::new(path), s0: s, speed });
         }
