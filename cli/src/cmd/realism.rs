@@ -47,7 +47,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut reports: Vec<PresetRealism> = Vec::new();
     for &preset in &presets {
         bar.set_message(preset.name());
-        let cfg = SimConfig { geometry: args.geometry.clone(), preset, seed: args.seed, frames: args.frames, ..SimConfig::default() };
+        let cfg = SimConfig {
+            geometry: args.geometry.clone(),
+            preset,
+            seed: args.seed,
+            frames: args.frames,
+            ..SimConfig::default()
+        };
         reports.push(evaluate(cfg.clone()).with_context(|| format!("preset {}", preset.name()))?);
         if let Some(dir) = &args.pictures {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -63,7 +69,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!(
         "{:>2} {:17} {:>7} {:>20} {:>8} {:>17} {:>7} {:>31} {:>7}",
-        "#", "preset", "no-hit", "first return q1/2/3 m", "noise", "car SNR 10/30/50", "peaks", "energy static/veg/gnd/act/ghost", "ghosts"
+        "#",
+        "preset",
+        "no-hit",
+        "first return q1/2/3 m",
+        "noise",
+        "car SNR 10/30/50",
+        "peaks",
+        "energy static/veg/gnd/act/ghost",
+        "ghosts"
     );
     for r in &reports {
         let q = r.first_return_quartiles_m;

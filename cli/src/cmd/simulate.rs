@@ -65,8 +65,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         other => anyhow::bail!("--labels must be `truth` or `none`, got `{other}`"),
     };
     let base: SimConfig = match &args.config {
-        Some(p) => serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-            .with_context(|| format!("parsing {}", p.display()))?,
+        Some(p) => {
+            serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+                .with_context(|| format!("parsing {}", p.display()))?
+        }
         None => SimConfig::default(),
     };
     let sensor = SensorConfig::by_name(&args.geometry)?;

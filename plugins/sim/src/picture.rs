@@ -84,7 +84,13 @@ fn class_colour(c: Option<ObjectClass>) -> Rgb<u8> {
 /// A perceptual-ish dark-blue → yellow colour map on t ∈ [0, 1].
 fn colormap(t: f64) -> Rgb<u8> {
     let t = t.clamp(0.0, 1.0);
-    let stops = [(0.0, [10.0, 10.0, 40.0]), (0.35, [60.0, 30.0, 140.0]), (0.6, [200.0, 60.0, 90.0]), (0.8, [250.0, 150.0, 40.0]), (1.0, [250.0, 250.0, 120.0])];
+    let stops = [
+        (0.0, [10.0, 10.0, 40.0]),
+        (0.35, [60.0, 30.0, 140.0]),
+        (0.6, [200.0, 60.0, 90.0]),
+        (0.8, [250.0, 150.0, 40.0]),
+        (1.0, [250.0, 250.0, 120.0]),
+    ];
     for w in stops.windows(2) {
         let ((a, ca), (b, cb)) = (w[0], w[1]);
         if t <= b {
@@ -105,7 +111,9 @@ pub fn render(input: &PictureInput<'_>) -> RgbImage {
             let (c, size) = match t.kind {
                 HitKind::Ground => (Rgb([55, 55, 55]), 1),
                 HitKind::EgoBody => (Rgb([255, 255, 255]), 1),
-                HitKind::Object if t.height_above_road_m >= 0.1 && t.height_above_road_m <= 2.5 => (class_colour(t.class), 2),
+                HitKind::Object if t.height_above_road_m >= 0.1 && t.height_above_road_m <= 2.5 => {
+                    (class_colour(t.class), 2)
+                }
                 HitKind::Object => (Rgb([40, 90, 40]), 1),
             };
             put(&mut img, 0, v.x, v.y, c, size);
@@ -125,7 +133,14 @@ pub fn render(input: &PictureInput<'_>) -> RgbImage {
         let n = 20;
         for k in 0..n {
             let u = k as f64 / n as f64;
-            put(&mut img, 0, w[0][0] + u * (w[1][0] - w[0][0]), w[0][1] + u * (w[1][1] - w[0][1]), Rgb([255, 220, 0]), 2);
+            put(
+                &mut img,
+                0,
+                w[0][0] + u * (w[1][0] - w[0][0]),
+                w[0][1] + u * (w[1][1] - w[0][1]),
+                Rgb([255, 220, 0]),
+                2,
+            );
         }
     }
     // Right: range–azimuth map in Cartesian.
@@ -153,7 +168,9 @@ pub fn render(input: &PictureInput<'_>) -> RgbImage {
                 continue;
             }
             let range = (q.x * q.x + q.y * q.y).sqrt();
-            let (Some(rb), Some(ab)) = (input.geometry.nearest_range_bin(range), input.geometry.nearest_azimuth_bin(q.y.atan2(q.x))) else {
+            let (Some(rb), Some(ab)) =
+                (input.geometry.nearest_range_bin(range), input.geometry.nearest_azimuth_bin(q.y.atan2(q.x)))
+            else {
                 continue;
             };
             let db = 20.0 * (ra[rb * na + ab] as f64 / input.noise_floor).max(1e-6).log10();

@@ -79,6 +79,8 @@ pub struct PrimSet {
     items: Vec<u32>,
     zmin: Vec<f32>,
     zmax: Vec<f32>,
+    /// Highest point of all primitives, m.
+    zmax_all: f64,
     /// Primitives outside the layout, tested on every ray (normally none).
     outside: Vec<u32>,
 }
@@ -123,7 +125,8 @@ impl PrimSet {
                 }
             }
         }
-        PrimSet { prims, layout, start, items, zmin, zmax, outside }
+        let zmax_all = prims.iter().map(|p| p.aabb.max[2]).fold(f64::NEG_INFINITY, f64::max);
+        PrimSet { prims, layout, start, items, zmin, zmax, zmax_all, outside }
     }
 
     /// The primitives.
@@ -186,6 +189,10 @@ impl<'a> Caster<'a> {
     pub fn cast(&self, ray: &Ray, t_max: f64, accept: impl Fn(&PlacedPrim, f64) -> bool) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut best_t = t_max;
+        // Objects stand on the ground: once the ray is below the lowest possible surface, or
+        // above the highest primitive while climbing, no object can be hit any more.
+        let t_objects = self.terrain.below_all_after(ray).map_or(t_max, |t| t.min(t_max));
+        let zmax_all = self.sets[0].zmax_all.max(self.sets[1].zmax_all);
         let test = |set: u8, idx: u32, best_t: &mut f64, best: &mut Option<Hit>| {
             let p = &self.sets[set as usize].prims[idx as usize];
             if let Some(span) = p.shape.intersect(ray) {
@@ -202,9 +209,12 @@ impl<'a> Caster<'a> {
                 test(s as u8, i, &mut best_t, &mut best);
             }
         }
-        self.walk(ray, t_max, |cell, t0, t1| {
+        self.walk(ray, t_objects, |cell, t0, t1| {
             let z0 = ray.origin.z + ray.direction.z * t0;
             let z1 = ray.origin.z + ray.direction.z * t1;
+            if ray.direction.z > 0.0 && z0 > zmax_all {
+                return false;
+            }
             let (zlo, zhi) = if z0 < z1 { (z0, z1) } else { (z1, z0) };
             for (s, set) in self.sets.iter().enumerate() {
                 if set.start[cell] == set.start[cell + 1] {

@@ -37,7 +37,10 @@ pub fn first_return_from_truth(
     out.clear();
     out.resize(geometry.azimuth_bins(), r);
     for (p, t) in points.iter().zip(truth) {
-        if t.kind != HitKind::Object || t.height_above_road_m < LABEL_HEIGHT_M.0 || t.height_above_road_m > LABEL_HEIGHT_M.1 {
+        if t.kind != HitKind::Object
+            || t.height_above_road_m < LABEL_HEIGHT_M.0
+            || t.height_above_road_m > LABEL_HEIGHT_M.1
+        {
             continue;
         }
         let q = lidar_to_radar * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
@@ -220,7 +223,11 @@ pub fn evaluate(config: SimConfig) -> Result<PresetRealism, SimError> {
         scene_number: config.preset.scene_number(),
         frames: config.frames,
         no_hit_share: if valid_cols > 0 { no_hit as f64 / valid_cols as f64 } else { f64::NAN },
-        first_return_quartiles_m: [quantile(&hit_ranges, 0.25), quantile(&hit_ranges, 0.5), quantile(&hit_ranges, 0.75)],
+        first_return_quartiles_m: [
+            quantile(&hit_ranges, 0.25),
+            quantile(&hit_ranges, 0.5),
+            quantile(&hit_ranges, 0.75),
+        ],
         noise_floor,
         car_snr_db,
         peaks_per_frame: peaks as f64 / n,

@@ -140,7 +140,7 @@ fn sweep_point_count_and_vertical_histogram_match_the_beam_model() {
         // Beams between −6° and −20° hit the ground all around except where the radar mount
         // bracket (26° of azimuth = 130 columns) blocks them.
         if (-20.0..=-6.0).contains(&el) {
-            assert!(n >= 1800 - 140 && n <= 1800, "beam {b} ({el}°): {n} points");
+            assert!((1800 - 140..=1800).contains(&n), "beam {b} ({el}°): {n} points");
         }
         // Upward beams on an open road see (almost) only sky.
         if el >= 10.0 {

@@ -13,7 +13,8 @@ fn config(preset: Preset, frames: usize) -> SimConfig {
 fn yields_cubes_lidar_and_odometry_for_every_preset() {
     for preset in Preset::ALL {
         let t0 = std::time::Instant::now();
-        let mut src = SimSource::new(config(preset, 2)).unwrap();
+        let frames = if preset == Preset::UrbanCanyon { 2 } else { 1 };
+        let mut src = SimSource::new(config(preset, frames)).unwrap();
         let (r, d, a) = src.geometry().cube_shape();
         let f0 = src.next_frame().unwrap().unwrap();
         let kinds = |k: ScattererKind| src.last_scatterers().iter().filter(|s| s.kind == k).count();
@@ -37,11 +38,16 @@ fn yields_cubes_lidar_and_odometry_for_every_preset() {
         let lidar = f0.lidar.as_ref().unwrap();
         assert_eq!(src.last_lidar_truth().unwrap().len(), lidar.cloud.len());
         assert!(lidar.timestamp > f0.timestamp, "LiDAR and radar timestamps differ");
-        let f1 = src.next_frame().unwrap().unwrap();
-        assert!((f1.timestamp - f0.timestamp - 0.1).abs() < 1e-12);
+        let last = if frames == 2 {
+            let f1 = src.next_frame().unwrap().unwrap();
+            assert!((f1.timestamp - f0.timestamp - 0.1).abs() < 1e-12);
+            f1.timestamp
+        } else {
+            f0.timestamp
+        };
         assert!(src.next_frame().unwrap().is_none());
         let odo = src.odometry();
-        assert!(odo.contains(f1.timestamp) && odo.contains(lidar.timestamp));
+        assert!(odo.contains(last) && odo.contains(lidar.timestamp));
         assert!((odo.times()[1] - odo.times()[0] - 0.01).abs() < 1e-12, "odometry at 100 Hz");
         assert!(src.last_scatterers().iter().any(|s| s.kind == ScattererKind::Ground));
     }

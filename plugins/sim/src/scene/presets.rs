@@ -158,6 +158,9 @@ impl SceneParams {
     }
 }
 
+/// Setback from the kerb, length range, depth, height range, probability of a gap (m).
+type BuildingRow = (f64, [f64; 2], f64, [f64; 2], f64);
+
 /// What a preset puts along its roads (densities per 100 m of road and side).
 #[derive(Clone, Debug)]
 struct Spec {
@@ -165,7 +168,7 @@ struct Spec {
     kerbs: bool,
     sidewalk: f64,
     /// (setback from the kerb, length range, depth, height range, probability of a gap).
-    buildings: Option<(f64, [f64; 2], f64, [f64; 2], f64)>,
+    buildings: Option<BuildingRow>,
     parked_per_100m: f64,
     /// Parked perpendicular in rows (parking lot) rather than along the kerb.
     parking_rows: bool,

@@ -6,6 +6,7 @@
 //! surface; near the surface a minimum step takes over and a sign change is refined by
 //! bisection. The march starts where the ray enters the slab that bounds the residual around
 //! the mean plane, so steep rays cost a handful of evaluations.
+//! Precision of a hit: 1 mm (bisection).
 
 use serde::{Deserialize, Serialize};
 
@@ -124,6 +125,20 @@ impl Terrain {
         self.max_gradient
     }
 
+    /// Ray parameter beyond which the ray is below the lowest possible surface (so nothing on
+    /// or above the ground can be hit any more), if it descends relative to the mean plane.
+    pub fn below_all_after(&self, ray: &Ray) -> Option<f64> {
+        let o = ray.origin;
+        let d = ray.direction;
+        let g0 = o.z - (self.base_m + self.grade[0] * o.x + self.grade[1] * o.y);
+        let g1 = d.z - (self.grade[0] * d.x + self.grade[1] * d.y);
+        if g1 < 0.0 {
+            Some(((g0 + self.residual_bound + 1e-9) / -g1).max(0.0))
+        } else {
+            None
+        }
+    }
+
     /// First intersection of a ray (unit direction) with the surface at `t ∈ [0, t_max]`, m.
     /// A ray starting below the surface reports `t = 0`.
     pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<f64> {
@@ -152,9 +167,11 @@ impl Terrain {
         if ft <= 0.0 {
             return if t == 0.0 { Some(0.0) } else { Some(t) };
         }
-        let min_step = 0.02;
         loop {
-            let step = (ft / lipschitz).max(min_step);
+            // A floor on the step that grows with distance (2 cm + 0.5 % of t) keeps grazing
+            // rays from crawling along the surface; it can only miss a dip narrower than the
+            // step, and the terrain's features (humps ≥ 3.6 m, waves ≥ 90 m) are wider.
+            let step = (ft / lipschitz).max(0.02 + 0.005 * t);
             let t_next = (t + step).min(t_end);
             let f_next = f(t_next);
             if f_next <= 0.0 {
