@@ -1,4 +1,65 @@
-//! `radar-ogm-sim`: a synthetic driving world (scenes, ego motion, LiDAR, radar, odometry).
+//! `radar-ogm-sim`: a synthetic driving world — scenes, ego motion, odometry, a 128-beam LiDAR
+//! and radar cubes (or ADC frames) — behind the core's [`radar_ogm::FrameSource`].
+//!
+//! # Pipeline of one frame
+//! [`scene`] (a seeded preset: terrain, objects, routes) → [`Scene::snapshot`](scene::Scene::snapshot)
+//! at the frame time (moving actors placed) → [`extract`] (the scatterers the radar sees, in the
+//! radar frame) → [`radar`] (cube- or ADC-level synthesis, the radar side's module) and, at the
+//! LiDAR's own timestamp, [`lidar`] (a sweep with per-point truth). [`SimSource`] ties them
+//! together; [`realism`] and [`picture`] check how the result looks.
+//!
+//! # Modelling choices and their sources
+//! `reference/radar-phenomenology.md` is cited as "phen.".
+//! - **Ground** ([`scene::terrain`]): z = h(x, y) = grade and cross-fall (≤ 2 % / 0.5 %), a long
+//!   wave (0.1–0.6 m amplitude, 90–160 m wavelength) and raised-cosine speed humps
+//!   (5–9 cm, 3.6–5 m long) across the road; the vehicle's pitch and roll come from the heights
+//!   under its four wheels ([`ego::pose_on_route`]).
+//! - **Objects** ([`scene::object`], [`scene::presets`]): boxes turned about z, vertical
+//!   cylinders and spheres. Buildings/walls, kerbs (12 cm), parked and moving cars (body +
+//!   glazed cabin), cyclists, pedestrians, poles, W-beam guard rails on posts, mesh fences,
+//!   hedges and trees (trunk below, crown entirely above 2.5 m, so the LiDAR label ignores
+//!   crowns and the radar sees under them). Radar material: σ0, a Gaussian specular lobe,
+//!   two-way attenuation for vegetation (3.1 dB/m, Weissberger at 77 GHz, phen. §6), mirror kind
+//!   for ghosts (concrete ε = 5.24 − 0.32j from ITU-R P.2040, metal). LiDAR material:
+//!   reflectivity, extra dropout (glass, phen. §6/§8), pass-through share (foliage gaps, mesh).
+//! - **Presets**: seven, numbered like RaDelft's scenes with its split (train 1, 3, 4, 5, 7;
+//!   validation 2; test 6) — see [`scene::presets`] for the table. Same seed and config → the
+//!   same bytes; the route length follows the frame count.
+//! - **Ego** ([`ego`]): cruise speed per preset (4–13.5 m/s, cap 15 m/s), ±10 % slow modulation,
+//!   v ≤ √(a_lat/κ) with a_lat = 2 m/s² looking 25 m ahead, acceleration ≤ 1.5 and braking
+//!   ≤ 2.5 m/s²; true poses at 100 Hz; odometry = true pose plus a random walk in x, y and yaw.
+//!   Radar frames at 10 Hz from t = 0.05 s; LiDAR sweeps 23 ms after each radar frame.
+//! - **Mounts**: radar on the front bumper (3.7 m ahead of the rear axle, 0.8 m high — the
+//!   height phen. §5 uses), LiDAR on the roof at 1.85 m yawed by 7° like RaDelft's.
+//! - **LiDAR** ([`lidar`]): RoboSense Ruby Plus after phen. §8 and recommendation 15 — 128 beams
+//!   −25°…+15° with 0.1° spacing near the horizon, per-laser horizontal offsets, 1800 columns,
+//!   σ = 1.5 cm, blind zone 0.4 m, CARLA's reflectivity/incidence dropout rule; the rig body
+//!   and a radar-mount bracket occlude low beams in the front-right sector (the origin of the
+//!   excluded radar sector −63°…−37°). Truth per point: [`lidar::PointTruth`] through
+//!   [`SimSource::last_lidar_truth`].
+//! - **Ray casting** ([`raycast`]): uniform 2-D grid (2 m cells with z bounds) walked by a 2-D
+//!   DDA, checked against brute force in the tests; the height field by a Lipschitz march
+//!   ([`scene::Terrain::intersect`]).
+//! - **Scatterers** ([`extract`]): fixed points per object (recommendation 4); cars as 20
+//!   centres sharing the 3GPP aspect RCS (sides 20.8, front 15.5, rear 14.6, floor 7 dBsm; phen.
+//!   §1, recommendation 5) with log-normal 3.41 dB fluctuation; pedestrians −5 dBsm and cyclists
+//!   −3 dBsm, Swerling 1, with limb and wheel micro-Doppler (phen. §7, recommendations 6 and
+//!   13); poles and trunks π·a·R (phen. §1); rails with a 32 dB specular lobe at normal and
+//!   2 m² posts (recommendation 7); walls σ0 = −15 dB plus a specular lobe; road clutter σ0 by
+//!   grazing angle (recommendation 8) on polar patches, exponential power; occlusion by ray
+//!   casting from the radar, vegetation attenuating instead of blocking (recommendation 12);
+//!   ghosts by the image method, types 1 and 2, Fresnel |Γ|, roughness factor in [−10, 0] dB
+//!   (phen. §5, recommendation 10); random phases (speckle). The element pattern and R⁻⁴ are
+//!   the radar model's.
+//! - **Limits** ([`config::SimConfig::validate`]): ego speed ≤ 25 m/s and ≤ the speed at which
+//!   range migration over one CPI reaches 5 range resolution cells (the radar model freezes
+//!   positions during a frame) → [`SimError::SpeedBeyondDoppler`].
+//!
+//! # Not modelled (simplifications)
+//! Motion during a LiDAR turn (sweeps are instantaneous), dual LiDAR returns and beam
+//! divergence, the road two-ray lobing (recommendation 11), double-bounce (2R) ghosts, wet
+//! roads, near-range leakage/DC (recommendation 14: the radar side owns sensor
+//! non-idealities), weather.
 #![deny(missing_docs)]
 
 pub mod config;

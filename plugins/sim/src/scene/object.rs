@@ -191,7 +191,7 @@ impl ObjectClass {
 pub enum Reflector {
     /// Not a mirror (rough, small or absorbing).
     None,
-    /// Concrete/brick, ε = 5.24 − 0.32j [P2040].
+    /// Concrete/brick, ε = 5.24 − 0.32j (ITU-R P.2040).
     Concrete,
     /// Metal: |Γ| ≈ 1.
     Metal,
