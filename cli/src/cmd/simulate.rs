@@ -5,10 +5,10 @@
 //! 7 mixed; split train 1, 3, 4, 5, 7 / val 2 / test 6). Each holds `cubes.npy`,
 //! `timestamps.npy`, `poses.npy` (the noisy odometry at the radar timestamps), `scene.json`,
 //! the LiDAR sweeps under `lidar/` (`--save-lidar`, on by default, so `radar-ogm label` can
-//! label them) and, with `--labels truth` (the default), `first_return.npy` and
-//! `valid_mask.npy` computed from the simulator's per-point truth with the thesis' label rule
-//! (objects 0.1–2.5 m above the true road). `radar-ogm label` overwrites them with labels from
-//! the LiDAR pipeline.
+//! relabel them) and `first_return.npy` / `valid_mask.npy`: with `--labels lidar` (the
+//! default) from the LiDAR label pipeline (`radar_ogm::labels::Labeler`: Patchwork++, local
+//! ground plane, 0.1–2.5 m band), as for RaDelft; with `--labels truth` from the simulator's
+//! per-point truth with the same rule on the true road height; `--labels none` writes none.
 
 use std::path::PathBuf;
 
@@ -18,6 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use radar_ogm::dataset::{pose_to_row, write_labels, SceneMeta, SceneWriter};
 use radar_ogm::geometry::SensorConfig;
+use radar_ogm::labels::{LabelParams, Labeler};
 use radar_ogm::{FirstReturn, FrameSource, LidarSweep, PointCloud, RdaCube, ValidMask};
 use radar_ogm_sim::realism::first_return_from_truth;
 use radar_ogm_sim::scene::presets::Split;
@@ -45,8 +46,9 @@ pub struct Args {
     /// Save the LiDAR sweeps (`lidar/NNNNNN.npy`, LiDAR frame).
     #[arg(long, default_value_t = true, action = ArgAction::Set)]
     pub save_lidar: bool,
-    /// Labels to write: `truth` (from the simulator's point truth) or `none`.
-    #[arg(long, default_value = "truth")]
+    /// Labels to write: `lidar` (the LiDAR label pipeline), `truth` (the simulator's point
+    /// truth) or `none`.
+    #[arg(long, default_value = "lidar")]
     pub labels: String,
     /// Optional JSON file with a base `SimConfig` (geometry, preset, seed and frames are
     /// overridden by the flags).
@@ -59,11 +61,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(1..=7).contains(&args.scenes) {
         anyhow::bail!("--scenes must be in 1..7, got {}", args.scenes);
     }
-    let truth_labels = match args.labels.as_str() {
-        "truth" => true,
-        "none" => false,
-        other => anyhow::bail!("--labels must be `truth` or `none`, got `{other}`"),
+    let (truth_labels, lidar_labels) = match args.labels.as_str() {
+        "lidar" => (false, true),
+        "truth" => (true, false),
+        "none" => (false, false),
+        other => anyhow::bail!("--labels must be `lidar`, `truth` or `none`, got `{other}`"),
     };
+    let any_labels = truth_labels || lidar_labels;
     let base: SimConfig = match &args.config {
         Some(p) => {
             serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
@@ -85,7 +89,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cfg.preset = preset;
         cfg.seed = args.seed;
         cfg.frames = args.frames;
-        cfg.lidar.enabled = args.save_lidar || truth_labels;
+        cfg.lidar.enabled = args.save_lidar || any_labels;
         let mut src = SimSource::new(cfg.clone()).with_context(|| format!("building scene {n} ({})", preset.name()))?;
         let geometry = src.geometry().clone();
         let mut meta = SceneMeta::new(format!("scene_{n}"), geometry.clone(), args.frames);
@@ -105,7 +109,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "preset": preset.name(),
             "scene_number": n,
             "seed": args.seed,
-            "labels": if truth_labels { "simulator truth: objects 0.1-2.5 m above the true road, nearest bin" } else { "none" },
+            "labels": match (truth_labels, lidar_labels) {
+                (true, _) => "simulator truth: objects 0.1-2.5 m above the true road, nearest bin",
+                (_, true) => "radar_ogm::labels::Labeler (default LabelParams, extrinsics from the rig)",
+                _ => "none",
+            },
             "poses": "odometry (noisy) at the radar timestamps",
             "config": serde_json::to_value(&cfg)?,
         });
@@ -113,6 +121,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut writer = SceneWriter::create(&dir, meta)?;
         let mut cube = RdaCube::zeros(&geometry);
         let lidar_to_radar = src.radar_extrinsic().inverse() * src.lidar_extrinsic();
+        let mut labeler = if lidar_labels {
+            let mut l = Labeler::new(LabelParams::default(), geometry.clone())?;
+            l.set_radar_from_lidar(lidar_to_radar);
+            Some(l)
+        } else {
+            None
+        };
         let mut labels = Vec::with_capacity(args.frames);
         let mut fr = Vec::new();
         for k in 0..args.frames {
@@ -125,15 +140,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     first_return_from_truth(points, truth, &lidar_to_radar, &geometry, &mut fr);
                     labels.push(FirstReturn::new(fr.clone(), geometry.range_bins())?);
                 }
+                let sweep = LidarSweep { timestamp: src.lidar_time(k), cloud: PointCloud::new(points.to_vec())? };
+                if let Some(l) = labeler.as_mut() {
+                    labels.push(l.label_sweep(&sweep.cloud)?.first_return);
+                }
                 if args.save_lidar {
-                    let sweep = LidarSweep { timestamp: src.lidar_time(k), cloud: PointCloud::new(points.to_vec())? };
                     writer.push_lidar(k, &sweep)?;
                 }
             }
             bar.inc(1);
         }
         writer.finish()?;
-        if truth_labels {
+        if any_labels {
             write_labels(&dir, &labels, &ValidMask::from_geometry(&geometry))?;
         }
     }
