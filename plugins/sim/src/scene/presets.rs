@@ -447,6 +447,10 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     }
     let cross_half = 3.5;
     let clear = |s: f64, margin: f64| junctions.iter().all(|j| (s - j).abs() > cross_half + margin);
+    // An interval [a, b] of the route stays clear of every junction by `margin`.
+    let clear_span = |a: f64, b: f64, margin: f64| {
+        junctions.iter().all(|j| *j < a - cross_half - margin || *j > b + cross_half + margin)
+    };
     let mut roads = vec![Road { centreline: centre.clone(), half_width_m: edge }];
 
     // Terrain: grade along the start heading, a long wave and speed humps across the road.
@@ -506,11 +510,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 let len = rng.gen_range(len_r[0]..len_r[1]);
                 let mid = s + 0.5 * len;
-                if rng.gen_bool(1.0 - gap.clamp(0.0, 1.0))
-                    && rng.gen_bool(od.min(1.0))
-                    && clear(s, 8.0)
-                    && clear(s + len, 8.0)
-                {
+                if rng.gen_bool(1.0 - gap.clamp(0.0, 1.0)) && rng.gen_bool(od.min(1.0)) && clear_span(s, s + len, 8.0) {
                     let off = edge + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
                     let (p, h) = along(&centre, mid, side * off);
                     let height = rng.gen_range(h_r[0]..h_r[1]);
@@ -728,29 +728,35 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let per = |d: f64| ((d * ad * total / 100.0).round()) as usize;
     let same = Arc::new(centre.offset(-0.5 * hw));
     let oncoming = Arc::new(centre.reversed().offset(-0.5 * hw));
-    for _ in 0..per(sp.cars_ahead_per_100m) {
+    // The first actor of each kind starts in view ahead of the ego (which starts near s = 10 m),
+    // the rest anywhere along the route.
+    let n_ahead = per(sp.cars_ahead_per_100m);
+    for k in 0..n_ahead {
         let speed = sp.cruise * rng.gen_range(1.05..1.3) + 0.5;
+        let s0 = if k == 0 { rng.gen_range(25.0..45.0) } else { rng.gen_range(25.0..total) };
         b.add(
             ObjectClass::Car,
             car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
-            Motion::Path { path: same.clone(), s0: rng.gen_range(25.0..total), speed },
+            Motion::Path { path: same.clone(), s0, speed },
         );
     }
-    for _ in 0..per(sp.cars_oncoming_per_100m) {
+    for k in 0..per(sp.cars_oncoming_per_100m) {
+        let s0 = if k == 0 { total - rng.gen_range(40.0..90.0) } else { rng.gen_range(0.0..total) };
         b.add(
             ObjectClass::Car,
             car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
-            Motion::Path { path: oncoming.clone(), s0: rng.gen_range(0.0..total), speed: rng.gen_range(5.0..12.0) },
+            Motion::Path { path: oncoming.clone(), s0, speed: rng.gen_range(5.0..12.0) },
         );
     }
-    for _ in 0..per(sp.cyclists_per_100m) {
-        let dir_same = rng.gen_bool(0.5);
-        let off = -(hw - 0.6);
+    for k in 0..per(sp.cyclists_per_100m) {
+        let dir_same = k == 0 || rng.gen_bool(0.5);
+        let off = -(hw - 0.4);
         let path = if dir_same { centre.offset(off) } else { centre.reversed().offset(off) };
+        let s0 = if k == 0 { rng.gen_range(25.0..50.0) } else { rng.gen_range(0.0..total) };
         b.add(
             ObjectClass::Cyclist,
             cyclist_parts(),
-            Motion::Path { path: Arc::new(path), s0: rng.gen_range(0.0..total), speed: rng.gen_range(3.0..6.0) },
+            Motion::Path { path: Arc::new(path), s0, speed: rng.gen_range(3.0..6.0) },
         );
     }
     for _ in 0..per(sp.peds_per_100m) {
