@@ -91,3 +91,47 @@ fn bad_configs_are_typed_errors() {
     let ok: SimConfig = serde_json::from_str(r#"{"geometry": "compact", "preset": "open-road", "frames": 3}"#).unwrap();
     assert_eq!(ok.preset, Preset::OpenRoad);
 }
+
+/// RaDelft's open scene vs its urban scene: over two seeds × three frames, the open road must
+/// have clearly more no-hit columns and longer first returns than the urban canyon (label rule
+/// on the LiDAR truth). Single seeds vary: a guard-rail run or a car close ahead shortens the
+/// open road's first returns (seed 5 alone: median 14.0 m vs 11.2 m).
+#[test]
+fn open_road_has_more_no_hit_and_longer_first_returns_than_urban() {
+    use radar_ogm_sim::realism::first_return_from_truth;
+    let stats = |preset: Preset| {
+        let (mut no_hit, mut valid, mut ranges) = (0usize, 0usize, Vec::new());
+        for seed in [0, 5] {
+            let mut c = config(preset, 3);
+            c.seed = seed;
+            let mut src = SimSource::new(c).unwrap();
+            let geometry = src.geometry().clone();
+            let to_radar = src.radar_extrinsic().inverse() * src.lidar_extrinsic();
+            let mut fr = Vec::new();
+            for k in 0..3 {
+                let (points, truth) = src.lidar_at(k).unwrap();
+                first_return_from_truth(points, truth, &to_radar, &geometry, &mut fr);
+                for (a, &rb) in fr.iter().enumerate() {
+                    if geometry.column_is_valid(a) {
+                        valid += 1;
+                        if rb == geometry.range_bins() {
+                            no_hit += 1;
+                        } else {
+                            ranges.push(geometry.range_of(rb));
+                        }
+                    }
+                }
+            }
+        }
+        ranges.sort_by(|a, b| a.total_cmp(b));
+        let median = if ranges.is_empty() { f64::INFINITY } else { ranges[ranges.len() / 2] };
+        (no_hit as f64 / valid as f64, median)
+    };
+    let (open_nh, open_med) = stats(Preset::OpenRoad);
+    let (urban_nh, urban_med) = stats(Preset::UrbanCanyon);
+    eprintln!(
+        "no-hit open {open_nh:.3} urban {urban_nh:.3}; median first return open {open_med:.1} m urban {urban_med:.1} m"
+    );
+    assert!(open_nh > urban_nh + 0.3, "no-hit share: open {open_nh:.2} vs urban {urban_nh:.2}");
+    assert!(open_med > 1.5 * urban_med, "median first return: open {open_med:.1} m vs urban {urban_med:.1} m");
+}

@@ -637,20 +637,20 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         }
         // Guard rail on the right-hand side: 4 m beams on posts every 4 m.
         if sp.guard_rail && side < 0.0 && od > 0.0 {
-            // Intermittent runs (embankments, bridges), 2.5 m shoulder.
+            // Intermittent runs (embankments, bridges) beyond a 4 m shoulder and verge.
             let mut s = 0.0;
             let mut run_end = 0.0;
             let mut present = rng.gen_bool(0.5);
             while s < total {
                 if s >= run_end {
                     present = !present;
-                    run_end = s + if present { rng.gen_range(40.0..120.0) } else { rng.gen_range(40.0..150.0) };
+                    run_end = s + if present { rng.gen_range(30.0..90.0) } else { rng.gen_range(60.0..200.0) };
                 }
                 if !present {
                     s += 4.0;
                     continue;
                 }
-                let (p, h) = along(&centre, s + 2.0, side * (hw + 2.5));
+                let (p, h) = along(&centre, s + 2.0, side * (hw + 4.0));
                 let parts = vec![
                     block(ObjectClass::GuardRail, 0.0, 0.0, 0.45, 0.78, 4.0, 0.12),
                     block(ObjectClass::GuardRail, -1.9, 0.08, -0.2, 0.75, 0.12, 0.12),
