@@ -30,13 +30,7 @@ const MAIN_LOBE_DB: f64 = 1.5;
 fn at(range: f64, az_deg: f64, el_deg: f64, v_radial: f64, rcs: f64, phase: f64) -> Scatterer {
     let (az, el) = (az_deg.to_radians(), el_deg.to_radians());
     let dir = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-    Scatterer {
-        position: dir * range,
-        velocity: dir * v_radial,
-        rcs_m2: rcs,
-        phase_rad: phase,
-        kind: ScattererKind::Static,
-    }
+    Scatterer { position: dir * range, velocity: dir * v_radial, rcs_m2: rcs, phase_rad: phase, kind: ScattererKind::Static }
 }
 
 /// Scenes per sensor: on-grid, off-grid, elevated, folded movers and static clutter seen from
@@ -44,14 +38,7 @@ fn at(range: f64, az_deg: f64, el_deg: f64, v_radial: f64, rcs: f64, phase: f64)
 /// (the TDMA hypothesis test picks one fold per cell).
 fn scenes(g: &PolarGeometry) -> Vec<(&'static str, Vec<Scatterer>)> {
     let v_amb = g.doppler_bin_mps() * (g.doppler_bins() / 2) as f64;
-    let on_grid = at(
-        g.range_of(g.range_bins() / 4),
-        g.azimuth_centres()[g.azimuth_bins() / 3].to_degrees(),
-        0.0,
-        g.doppler_velocities()[g.doppler_bins() / 2 + 3],
-        1.0,
-        0.2,
-    );
+    let on_grid = at(g.range_of(g.range_bins() / 4), g.azimuth_centres()[g.azimuth_bins() / 3].to_degrees(), 0.0, g.doppler_velocities()[g.doppler_bins() / 2 + 3], 1.0, 0.2);
     let off_grid = vec![
         at(7.37, 21.3, 0.0, 0.37 * v_amb, 3.0, 1.0),
         at(18.91, -33.7, 4.0, -0.61 * v_amb, 10.0, -0.4),
@@ -138,10 +125,7 @@ fn cube_level_matches_adc_through_frontend_compact() {
         ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }),
     ] {
         let o = compare(SensorConfig::compact(), params);
-        println!(
-            "compact, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB",
-            o.worst_peak_db, o.worst_lobe_db
-        );
+        println!("compact, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB", o.worst_peak_db, o.worst_lobe_db);
     }
 }
 
@@ -152,10 +136,7 @@ fn cube_level_matches_adc_through_frontend_radelft() {
         ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }),
     ] {
         let o = compare(SensorConfig::radelft(), params);
-        println!(
-            "radelft, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB",
-            o.worst_peak_db, o.worst_lobe_db
-        );
+        println!("radelft, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB", o.worst_peak_db, o.worst_lobe_db);
     }
 }
 
