@@ -9,15 +9,13 @@
 //! the sensor (`compact` default, or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++
 //! sequentially.
 //!
-//! **Status: ignored — it fails, for a reason outside the label code.** Measured (compact,
-//! seed 11, 5 frames, fresh mode; sequential in brackets): open-road 100 % (100), parking-lot
-//! 100 % (100), junction-traffic 92.6 %¹ (78.9), urban-canyon 81.5 %¹ (75.2), suburban-trees
-//! 44.4 %¹ (51.9), campus-cyclists 37.0 %¹ (38.5), mixed 11.1 %¹ (19.3) (¹ one frame). The
-//! missed truth first returns are almost all `Kerb` points: the simulator's truth counts a
-//! 10–15 cm kerb top (0.1–0.15 m above the road) as obstacle evidence, while Patchwork++ —
-//! as in the thesis pipeline — calls the raised pavement ground, so it never reaches the
-//! height filter. The rest are cars next to the ego vehicle that fresh-mode Patchwork++
-//! (elevation thresholds 0 on a fresh object) takes as ground. Run with
+//! **Status: ignored — it misses the 98 % bar on two presets.** The simulator's truth rule now
+//! treats kerbs as ground surface (as Patchwork++ and the thesis pipeline do; see
+//! `radar_ogm_sim::realism`). Measured (compact, seed 11, 20 frames, fresh mode; sequential in
+//! brackets): open-road 99.72 % (98.33), suburban-trees **97.59 %** (97.04), urban-canyon
+//! **97.87 %** (96.48), campus-cyclists 99.72 % (99.72), parking-lot 98.89 % (99.17),
+//! junction-traffic 98.15 % (99.44), mixed 99.26 % (98.98). Before the kerb rule the worst
+//! preset was at 11 %. The remaining misses have not been analysed yet. Run with
 //! `cargo test --test labels_on_sim -- --ignored --nocapture`.
 
 use radar_ogm::labels::{LabelParams, Labeler};
@@ -76,7 +74,7 @@ fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
 }
 
 #[test]
-#[ignore = "fails: the simulator's truth labels kerbs as obstacles, Patchwork++ calls them ground (see module docs)"]
+#[ignore = "misses 98 % on suburban-trees (97.6 %) and urban-canyon (97.9 %); see module docs"]
 fn labels_match_simulator_truth_on_every_preset() {
     let frames = std::env::var("RADAR_OGM_SIM_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
     let geometry = std::env::var("RADAR_OGM_SIM_GEOMETRY").unwrap_or_else(|_| "compact".into());

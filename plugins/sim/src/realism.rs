@@ -6,6 +6,10 @@
 //! (thesis-summary.md, DESIGN.md §2): points on objects (not ground, not the ego vehicle) with a
 //! height 0.1–2.5 m above the true road surface, moved into the radar frame, projected to the
 //! nearest (range, azimuth) bin; per valid azimuth column the nearest such bin, or no-hit = R.
+//! **Kerbs count as ground surface**, not obstacles: a 12 cm kerb and the pavement behind it are
+//! part of the surface the thesis' pipeline segments as ground (Patchwork++ accepts such steps
+//! as ground, and the 0.1 m lower band exists to drop "very low structures", thesis §3.1.2), so
+//! the truth rule treats them the same way.
 
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
@@ -19,6 +23,7 @@ use crate::error::SimError;
 use crate::lidar::{HitKind, PointTruth};
 use crate::radar::RadarModel;
 use crate::scatterer::{Scatterer, ScattererKind};
+use crate::scene::ObjectClass;
 use crate::source::SimSource;
 
 /// Label height band above the road, m (thesis eqs. 3.3–3.4).
@@ -38,6 +43,7 @@ pub fn first_return_from_truth(
     out.resize(geometry.azimuth_bins(), r);
     for (p, t) in points.iter().zip(truth) {
         if t.kind != HitKind::Object
+            || t.class == Some(ObjectClass::Kerb)
             || t.height_above_road_m < LABEL_HEIGHT_M.0
             || t.height_above_road_m > LABEL_HEIGHT_M.1
         {
