@@ -637,7 +637,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         }
         // Guard rail on the right-hand side: 4 m beams on posts every 4 m.
         if sp.guard_rail && side < 0.0 && od > 0.0 {
-            // Intermittent runs (embankments, bridges) beyond a 4 m shoulder and verge.
+            // Intermittent runs (embankments, bridges) beyond a 7 m shoulder, ditch and verge.
             let mut s = 0.0;
             let mut run_end = 0.0;
             let mut present = rng.gen_bool(0.5);
@@ -650,7 +650,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     s += 4.0;
                     continue;
                 }
-                let (p, h) = along(&centre, s + 2.0, side * (hw + 4.0));
+                let (p, h) = along(&centre, s + 2.0, side * (hw + 7.0));
                 let parts = vec![
                     block(ObjectClass::GuardRail, 0.0, 0.0, 0.45, 0.78, 4.0, 0.12),
                     block(ObjectClass::GuardRail, -1.9, 0.08, -0.2, 0.75, 0.12, 0.12),
