@@ -18,6 +18,7 @@ use radar_ogm::cube::RdaCube;
 use radar_ogm::geometry::SensorConfig;
 use radar_ogm_sim::radar::{RadarModel, RadarModelParams};
 use radar_ogm_sim::scatterer::{Scatterer, ScattererKind};
+use radar_ogm_sim::{SimConfig, SimSource};
 
 fn street_scene(count: usize, seed: u64) -> Vec<Scatterer> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -76,8 +77,56 @@ fn street_scene(count: usize, seed: u64) -> Vec<Scatterer> {
     out
 }
 
+/// Scatterer lists of real simulator frames (frames 10, 20 and 30 of the default preset; frame 0 is empty) for a
+/// geometry, with their share of weak (ground) scatterers.
+fn simulator_frames(geometry: &str) -> Vec<Vec<Scatterer>> {
+    let config = SimConfig { geometry: geometry.into(), ..Default::default() };
+    let mut source = SimSource::new(config).expect("simulator");
+    [10usize, 20, 30].iter().map(|&k| source.scatterers_at(k).to_vec()).collect()
+}
+
+/// Frames per second of `model` over `frames` (median of 5 passes), printed beside criterion.
+fn frames_per_second(model: &mut RadarModel, frames: &[Vec<Scatterer>], cube: &mut RdaCube) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut times: Vec<f64> = (0..5)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            for f in frames {
+                model.synthesize_cube(f, &mut rng, cube).expect("synthesis");
+            }
+            t.elapsed().as_secs_f64() / frames.len() as f64
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    1.0 / times[2]
+}
+
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("radar_cube");
+    // Real simulator frames: the target case (≥ 50 frames/s compact, ≥ 2 radelft).
+    for geometry in ["compact", "radelft"] {
+        let frames = simulator_frames(geometry);
+        let sensor = SensorConfig::by_name(geometry).expect("sensor");
+        let mut model = RadarModel::new(sensor, RadarModelParams::default()).expect("valid model");
+        let mut cube = RdaCube::zeros(model.geometry());
+        let counts: Vec<usize> = frames.iter().map(Vec::len).collect();
+        let weak: Vec<usize> =
+            frames.iter().map(|f| f.iter().filter(|s| s.kind == ScattererKind::Ground).count()).collect();
+        let fps = frames_per_second(&mut model, &frames, &mut cube);
+        // Baseline in the same process: every scatterer painted exactly (no aggregation).
+        let exact_params = RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() };
+        let mut exact = RadarModel::new(model.sensor().clone(), exact_params).expect("valid model");
+        let fps_exact = frames_per_second(&mut exact, &frames, &mut cube);
+        println!(
+            "{geometry} simulator frames: {counts:?} scatterers ({weak:?} ground): {fps:.1} frames/s \
+             (exact painting: {fps_exact:.1} frames/s, ratio {:.2})",
+            fps / fps_exact
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        group.bench_function(format!("{geometry}/simulator_frame"), |b| {
+            b.iter(|| model.synthesize_cube(&frames[0], &mut rng, &mut cube).expect("synthesis"));
+        });
+    }
     for (sensor, counts) in
         [(SensorConfig::compact(), [0usize, 500, 2000, 10000]), (SensorConfig::radelft(), [0, 2000, 10000, 0])]
     {

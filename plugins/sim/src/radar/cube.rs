@@ -66,6 +66,12 @@ pub(crate) struct CubePlan {
     twiddle_im: Vec<f32>,
     /// Per-scatterer element phasors (M per scatterer in array mode, 1 otherwise).
     array_v: Vec<Complex32>,
+    /// Weak-scatterer aggregation (array mode only): element-domain accumulators per
+    /// (range row, Doppler bin) cell (R × D × M), the accumulator slot of each cell
+    /// (`u32::MAX` = empty) and the occupied cells in order of first use.
+    agg_sum: Vec<Complex64>,
+    agg_slot: Vec<u32>,
+    agg_cells: Vec<u32>,
 }
 
 impl CubePlan {
@@ -110,6 +116,17 @@ impl CubePlan {
             twiddle_re,
             twiddle_im,
             array_v: Vec::new(),
+            agg_sum: if array_mode {
+                vec![Complex64::default(); geometry.range_bins() * geometry.doppler_bins() * ula_len]
+            } else {
+                Vec::new()
+            },
+            agg_slot: if array_mode {
+                vec![u32::MAX; geometry.range_bins() * geometry.doppler_bins()]
+            } else {
+                Vec::new()
+            },
+            agg_cells: Vec::new(),
         }
     }
 }
@@ -165,9 +182,73 @@ impl RadarModel {
                 }
             }
         }
+        // 1b. Weak scatterers (array mode): coherent sum into their nearest (row, Doppler)
+        // accumulator; the strong ones stay in `projections`, in list order.
+        let (hr0, hd0, ha0) = (rk.peak(), dk.peak(), ak.peak());
+        let scale = 1.0 / (self.sensor.range_fft_size as f64 * self.sensor.doppler_fft_size as f64);
+        let d = self.sensor.element_spacing_wavelengths;
+        let ula_origin = self.ula_origin;
+        let weak_peak = self.params.weak_aggregation_threshold * self.cube_noise_std;
+        // (range bin m, crop start, Doppler centre bin, Doppler bin m/s): `RadarModel::lattice`.
+        let lattice = (
+            self.range_fft_bin_m,
+            self.sensor.range_crop.start as f64,
+            (self.sensor.doppler_fft_size / 2) as f64,
+            self.sensor.doppler_bin_mps(),
+        );
         let plan = &mut self.plan;
+        plan.agg_cells.clear();
+        if plan.array_mode && weak_peak > 0.0 {
+            // Linear-phase terms of the kernels per bin of offset: W(k − c) = W(k − c*)·
+            // e^{jπ(c − c*)(M − 1)/N} up to the envelope, so the snapped sum keeps each phase.
+            let range_phase = std::f64::consts::PI * (rk.window_len() - 1.0) / rk.n_fft() as f64;
+            let doppler_phase = std::f64::consts::PI * (dk.window_len() - 1.0) / dk.n_fft() as f64;
+            let n_doppler = self.sensor.doppler_fft_size as i64;
+            let n_az = self.sensor.azimuth_fft_size as f64;
+            let m = plan.ula_len;
+            let mut kept = 0;
+            for i in 0..projections.len() {
+                let pr = projections[i];
+                let amp_abs = pr.amplitude * scale;
+                let rho = pr.range_m / lattice.0 - lattice.1;
+                let beta = lattice.2 + pr.radial_velocity / lattice.3;
+                let alpha = self.geometry.fractional_azimuth_bin_of_sin(pr.dir_y);
+                let (r_star, d_star) = (rho.round(), beta.round());
+                let d_fold = (d_star as i64).rem_euclid(n_doppler);
+                let weak = amp_abs * hr0 * hd0 * ha0 < weak_peak
+                    && r_star >= 0.0
+                    && (r_star as usize) < nr_out
+                    && (d_fold as usize) < nd_out;
+                if !weak {
+                    projections[kept] = pr;
+                    kept += 1;
+                    continue;
+                }
+                let cell = r_star as usize * nd_out + d_fold as usize;
+                let slot = &mut plan.agg_slot[cell];
+                if *slot == u32::MAX {
+                    *slot = plan.agg_cells.len() as u32;
+                    plan.agg_cells.push(cell as u32);
+                }
+                let amp = Complex64::from_polar(
+                    amp_abs,
+                    pr.phase - TAU * (d * ula_origin * pr.dir_y).rem_euclid(1.0)
+                        + range_phase * (rho - r_star)
+                        + doppler_phase * (beta - d_star),
+                );
+                // Element phasors w[p]·e^{j2παp/N} by recurrence (exact azimuth).
+                let step = Complex64::from_polar(1.0, TAU * (alpha / n_az).rem_euclid(1.0));
+                let mut z = amp;
+                for (acc, w) in plan.agg_sum[cell * m..(cell + 1) * m].iter_mut().zip(&plan.array_window) {
+                    *acc += z * *w;
+                    z *= step;
+                }
+            }
+            projections.truncate(kept);
+        }
         plan.projections = projections;
-        let count = plan.projections.len();
+        let n_strong = plan.projections.len();
+        let count = n_strong + plan.agg_cells.len();
         plan.prepared.resize(count, Prepared::default());
         plan.range_k.resize(count * lr, Complex32::default());
         plan.doppler_k.resize(count * ld, Complex32::default());
@@ -181,24 +262,53 @@ impl RadarModel {
         let n_az_f = self.sensor.azimuth_fft_size as f64;
 
         // 2. Per scatterer: fractional bins, window widths and the three kernels (parallel).
-        let d = self.sensor.element_spacing_wavelengths;
-        let scale = 1.0 / (self.sensor.range_fft_size as f64 * self.sensor.doppler_fft_size as f64);
-        let (hr0, hd0, ha0) = (rk.peak(), dk.peak(), ak.peak());
-        let ula_origin = self.ula_origin;
         let geometry = &self.geometry;
         let range_fft_bin = self.range_fft_bin_m;
         let crop = self.sensor.range_crop.start as f64;
         let half_doppler = (self.sensor.doppler_fft_size / 2) as f64;
         let doppler_bin = self.sensor.doppler_bin_mps();
+        let (projections, agg_cells, agg_sum) = (&plan.projections, &plan.agg_cells, &plan.agg_sum);
+        let m_ula = plan.ula_len;
         plan.prepared
             .par_iter_mut()
-            .zip(plan.projections.par_iter())
+            .enumerate()
             .zip(plan.range_k.par_chunks_mut(lr))
             .zip(plan.doppler_k.par_chunks_mut(ld))
             .zip(plan.azimuth_k.par_chunks_mut(la))
             .zip(plan.azimuth_re.par_chunks_mut(la).zip(plan.azimuth_im.par_chunks_mut(la)))
             .zip(plan.array_v.par_chunks_mut(arr_stride))
-            .for_each(|((((((prep, pr), kr), kd), ka), (ka_re, ka_im)), arr)| {
+            .for_each(|((((((i, prep), kr), kd), ka), (ka_re, ka_im)), arr)| {
+                if i >= n_strong {
+                    // An aggregate of weak scatterers: unit amplitude, its element sums as the
+                    // array vector, range and Doppler PSFs centred on its cell.
+                    let cell = agg_cells[i - n_strong] as usize;
+                    let (row, bin) = (cell / nd_out, cell % nd_out);
+                    let sums = &agg_sum[cell * m_ula..(cell + 1) * m_ula];
+                    // Σ|V_p| bounds the azimuth DFT as Σw = H_a(0) bounds one scatterer's.
+                    let amp_abs = sums.iter().map(|z| z.norm()).sum::<f64>() / ha0;
+                    for (v, z) in arr.iter_mut().zip(sums) {
+                        *v = Complex32::new(z.re as f32, z.im as f32);
+                    }
+                    let peak = amp_abs * hr0 * hd0 * ha0;
+                    let hr = rk.half_width(peak, cutoff);
+                    let hd = dk.half_width(peak, cutoff);
+                    let r_lo = row as i64 - hr as i64;
+                    fill_kernel(rk, r_lo, rk.win_len(hr), row as f64, kr);
+                    fill_kernel(dk, bin as i64 - hd as i64, dk.win_len(hd), bin as f64, kd);
+                    *prep = Prepared {
+                        amp: Complex32::new(1.0, 0.0),
+                        peak_rest_rd: (amp_abs * hd0 * ha0) as f32,
+                        peak_rest_a: (amp_abs * ha0) as f32,
+                        r_lo,
+                        r_len: rk.win_len(hr) as u32,
+                        d_star: bin as i64,
+                        hd: hd as u32,
+                        a_star: 0,
+                        ha: 0,
+                    };
+                    return;
+                }
+                let pr = &projections[i];
                 let rho = pr.range_m / range_fft_bin - crop;
                 let beta = half_doppler + pr.radial_velocity / doppler_bin;
                 let alpha = geometry.fractional_azimuth_bin_of_sin(pr.dir_y);
@@ -241,6 +351,15 @@ impl RadarModel {
                     ha: ha as u32,
                 };
             });
+
+        // Empty the accumulators for the next frame (only the occupied cells).
+        let m_ula = self.plan.ula_len;
+        let plan = &mut self.plan;
+        for &cell in &plan.agg_cells {
+            let cell = cell as usize;
+            plan.agg_slot[cell] = u32::MAX;
+            plan.agg_sum[cell * m_ula..(cell + 1) * m_ula].iter_mut().for_each(|z| *z = Complex64::default());
+        }
 
         // 3. Row index (counting sort): which scatterers touch which row, in list order.
         let n_range = self.sensor.range_fft_size;

@@ -129,6 +129,11 @@ impl AxisKernel {
         }
     }
 
+    /// Window length M (samples, loops or elements).
+    pub(crate) fn window_len(&self) -> f64 {
+        self.m
+    }
+
     /// H(0) = Σw.
     pub(crate) fn peak(&self) -> f64 {
         self.peak

@@ -96,6 +96,30 @@
 //! w\[p\]·e^{j2παp/N} to the (row, Doppler) cell, and one M-point DFT per touched cell gives all
 //! columns — the same sum the closed-form kernel evaluates, exact and untruncated.
 //!
+//! **Weak-scatterer aggregation** (`RadarModelParams::weak_aggregation_threshold`, default 1.0;
+//! array-domain azimuth only, i.e. `compact`; `radelft` paints every scatterer exactly). Road
+//! clutter is most of a frame's scatterers (80–98 %) and each one is individually below the
+//! noise. A scatterer whose on-grid cube peak is below threshold × σ_c (σ_c the cube noise std
+//! per quadrature; 1.0 ≈ 2 dB below the mean noise magnitude) is not painted alone: its complex
+//! amplitude — phase φ₀, the array-origin phase, and the kernels' linear phase
+//! e^{jπ(c − c\*)(M − 1)/N} of its sub-bin range and Doppler offsets c − c\* — times its exact
+//! element phasors w\[p\]·e^{j2παp/N} is added, in list order, to the element-domain
+//! accumulator of its nearest (range row, Doppler bin) cell c\*; each occupied accumulator is
+//! then painted once, with the range and Doppler PSFs centred on its cell, through the same
+//! array-domain path. Exact: azimuth, the coherent phases, and the energy per axis (Parseval:
+//! Σ_k |W(k − c)|² does not depend on c for N ≥ M). Approximate: the envelope of the range and
+//! Doppler PSF is that of the cell centre, i.e. a position snapped by ≤ ½ FFT bin. From the
+//! Hann PSF, a half-bin snap moves the peak cell of one such scatterer by at most 0.35 dB on
+//! compact's range axis (½ FFT bin = ¼ native bin) and 1.33 dB on its Doppler axis (½ native
+//! bin); on the main-lobe flank the level of one cell can move by up to 2.9 dB (range) and
+//! 12.9 dB (Doppler, at ±1.5 bins) — all of it on a contribution below the noise. Strong
+//! scatterers (cars, poles, walls, kerbs, near road patches: anything above the threshold) are
+//! painted exactly, and noise-free models (σ_c = 0) never aggregate. Measured
+//! (`tests/radar_aggregation.rs`, compact, 6 000 scatterers of which 90 % road clutter, same
+//! noise): over the 24 463 cells above 3× the noise floor the mean |dB difference| to the exact
+//! synthesis is 0.042 dB, no cell differs by more than 1 dB, and the cube's median and mean
+//! move by < 0.01 %.
+//!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
 //! sums its scatterers in list order and draws its noise from its own xoshiro256++ stream
 //! (seed from one draw of the caller's RNG, stream = row), so a seed gives identical bytes
@@ -113,13 +137,15 @@
 //! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
 //!
 //! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
-//! Street-scene-like scatterer sets (road clutter, facades, parked cars, poles, two moving
-//! cars; ego 10 m/s), runs under a machine load of 7–13 (numbers vary by that much). Latest
-//! run: radelft 2 000 scatterers 125 ms/frame (8 frames/s), 10 000 scatterers 292 ms
-//! (3.4 frames/s), noise alone 112 ms (earlier runs before the last kernel optimisations and
-//! under more load: 179–222 ms and 451–489 ms); compact 500 scatterers 3.1–6.3 ms
-//! (160–330 frames/s), 2 000 scatterers 11–29 ms, 10 000 scatterers ≈ 60 ms (≈ 17 frames/s),
-//! noise alone 1.0–2.2 ms.
+//! Measured under a machine load of 5–9 on 2 cores (numbers vary by that much).
+//! **Simulator frames** (`SimSource`, default preset, frames 10/20/30: 5 167, 5 352 and 4 434
+//! scatterers, 76–78 % ground): compact 6.5–7.4 ms/frame with aggregation (≈ 140 frames/s;
+//! 2 499 painted + 425 aggregates instead of 5 167) against 13.6 ms painting every scatterer
+//! exactly, same process; radelft 43–80 ms (12–23 frames/s). **Street-scene-like synthetic
+//! sets** (road clutter, facades, parked cars, poles, two moving cars; ego 10 m/s): compact
+//! 500 scatterers 3.3 ms, 2 000 3.3 ms, 10 000 17.6–22 ms (≈ 50 frames/s; 6 206 painted +
+//! 1 010 aggregates), noise alone 1.0 ms; radelft 2 000 scatterers 125 ms/frame, 10 000
+//! 292 ms (3.4 frames/s), noise alone 112 ms (earlier figures, unchanged code path).
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the

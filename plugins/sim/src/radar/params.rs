@@ -47,6 +47,20 @@ pub struct RadarModelParams {
     /// ≥ 0; 0 = always use the full `psf_max_half_width_bins` window. Default 0.1 (−20 dB
     /// below the noise std: the dropped power is ≤ 1 % of the noise power in those cells).
     pub psf_noise_cutoff: f64,
+    /// Weak-scatterer aggregation threshold, in units of the cube noise std σ_c (per
+    /// quadrature), ≥ 0; 0 = every scatterer painted exactly. On sensors whose azimuth is
+    /// synthesised in the array domain (short ULAs: `compact`), a scatterer whose on-grid cube
+    /// peak a·H_r(0)·H_d(0)·H_a(0) is below this × σ_c is not painted alone: its complex
+    /// amplitude, with its phase and the linear-phase term of its sub-bin range and Doppler
+    /// offset, is added coherently (element phasors with the **exact** azimuth) into the
+    /// accumulator of its nearest (range row, Doppler bin), and each occupied accumulator is
+    /// painted once with the range and Doppler PSFs centred on that cell. Error: the range and
+    /// Doppler position of such a scatterer snap by ≤ ½ FFT bin (azimuth, phase and total
+    /// energy per axis are exact; see the module docs for the per-cell level). Default 1.0:
+    /// individually 2 dB below the mean noise magnitude, so anything distinguishable from the
+    /// noise (cars, poles, walls, kerbs, near road patches) is painted exactly; noise-free
+    /// models (σ_c = 0) never aggregate.
+    pub weak_aggregation_threshold: f64,
 }
 
 impl Default for RadarModelParams {
@@ -59,6 +73,7 @@ impl Default for RadarModelParams {
             elevation_half_width_deg: 20.0,
             psf_max_half_width_bins: 16,
             psf_noise_cutoff: 0.1,
+            weak_aggregation_threshold: 1.0,
         }
     }
 }
@@ -79,7 +94,11 @@ impl RadarModelParams {
                 return Err(RadarError::param(field, format!("must be finite and > 0, got {v}")));
             }
         }
-        let non_negative = [("noise_std_adc", self.noise_std_adc), ("psf_noise_cutoff", self.psf_noise_cutoff)];
+        let non_negative = [
+            ("noise_std_adc", self.noise_std_adc),
+            ("psf_noise_cutoff", self.psf_noise_cutoff),
+            ("weak_aggregation_threshold", self.weak_aggregation_threshold),
+        ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(RadarError::param(field, format!("must be finite and ≥ 0, got {v}")));

@@ -1,0 +1,117 @@
+//! Weak-scatterer aggregation (`RadarModelParams::weak_aggregation_threshold`): a clutter-heavy
+//! frame synthesised with aggregation against the exact synthesis (threshold 0), same noise.
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use radar_ogm::cube::RdaCube;
+use radar_ogm::geometry::SensorConfig;
+use radar_ogm_sim::radar::{RadarModel, RadarModelParams};
+use radar_ogm_sim::scatterer::{Scatterer, ScattererKind};
+
+/// ~90 % weak road clutter (σ0 ≈ −30 dB patches, density ∝ 1/R over 1.5–50 m, 0.8 m below the
+/// radar), the rest strong: parked-car and pole scatterers of −5…+10 dBsm. Ego 10 m/s.
+fn clutter_frame(count: usize, seed: u64) -> (Vec<Scatterer>, Vec<Scatterer>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let ego = Vector3::new(-10.0, 0.0, 0.0);
+    let (mut weak, mut strong) = (Vec::new(), Vec::new());
+    for i in 0..count {
+        let phase_rad = rng.gen::<f64>() * std::f64::consts::TAU;
+        if i % 10 != 0 {
+            let r = 1.5 * (50.0f64 / 1.5).powf(rng.gen::<f64>());
+            let az = rng.gen_range(-1.2..1.2f64);
+            let rcs_m2 = 1e-3 * rng.gen_range(0.05..0.2);
+            let position = Vector3::new(r * az.cos(), r * az.sin(), -0.8);
+            weak.push(Scatterer { position, velocity: ego, rcs_m2, phase_rad, kind: ScattererKind::Ground });
+        } else {
+            let side = if i % 20 == 0 { 3.5 } else { -6.0 };
+            let position = Vector3::new(rng.gen_range(4.0..45.0), side, rng.gen_range(-0.5..1.0));
+            let rcs_m2 = 10f64.powf(rng.gen_range(-0.5..1.0));
+            strong.push(Scatterer { position, velocity: ego, rcs_m2, phase_rad, kind: ScattererKind::Static });
+        }
+    }
+    (weak, strong)
+}
+
+fn cube_of(params: RadarModelParams, scatterers: &[Scatterer], seed: u64) -> (RadarModel, RdaCube) {
+    let mut model = RadarModel::new(SensorConfig::compact(), params).unwrap();
+    let mut cube = RdaCube::zeros(model.geometry());
+    model.synthesize_cube(scatterers, &mut ChaCha8Rng::seed_from_u64(seed), &mut cube).unwrap();
+    (model, cube)
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(f32::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn aggregated_clutter_matches_the_exact_synthesis() {
+    let (weak, strong) = clutter_frame(6000, 7);
+    let all: Vec<Scatterer> = weak.iter().chain(&strong).copied().collect();
+    let exact_params = RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() };
+    let (model, exact) = cube_of(exact_params, &all, 11);
+    let (_, agg) = cube_of(RadarModelParams::default(), &all, 11);
+    // The clutter really is weak (each one individually below the threshold at ≥ ~3 m) and
+    // aggregation really happened.
+    assert_ne!(exact.as_slice(), agg.as_slice(), "aggregation changed nothing");
+    let floor = model.noise_floor() as f32;
+
+    // Cells clearly above the noise: the level agrees on average and almost everywhere.
+    let (mut sum_db, mut n, mut big) = (0.0f64, 0usize, 0usize);
+    for (&e, &a) in exact.as_slice().iter().zip(agg.as_slice()) {
+        if e > 3.0 * floor {
+            let d = (20.0 * (a as f64 / e as f64).log10()).abs();
+            sum_db += d;
+            n += 1;
+            if d > 1.0 {
+                big += 1;
+            }
+        }
+    }
+    let mean_db = sum_db / n as f64;
+    println!("{n} cells above 3× the floor: mean |dB difference| {mean_db:.4}, {big} differ by > 1 dB");
+    assert!(n > 500, "only {n} cells above 3× the noise floor");
+    assert!(mean_db < 0.15, "mean |dB difference| {mean_db:.3} over {n} cells above the noise");
+    assert!((big as f64) < 0.01 * n as f64, "{big} of {n} cells differ by > 1 dB");
+
+    // The noise floor statistics are unchanged: overall median and mean within 1 %.
+    let (me, ma) = (median(exact.as_slice().to_vec()), median(agg.as_slice().to_vec()));
+    assert!((ma / me - 1.0).abs() < 0.01, "median {me} vs {ma}");
+    let mean = |c: &RdaCube| c.as_slice().iter().map(|&x| x as f64).sum::<f64>() / c.as_slice().len() as f64;
+    let (mean_e, mean_a) = (mean(&exact), mean(&agg));
+    println!("median {me} vs {ma}, mean {mean_e:.5} vs {mean_a:.5} (floor {floor})");
+    assert!((mean_a / mean_e - 1.0).abs() < 0.01, "mean {mean_e} vs {mean_a}");
+
+    // The strong scatterers alone are painted exactly: their frame without clutter is
+    // identical with and without aggregation.
+    let (_, e2) = cube_of(RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() }, &strong, 3);
+    let (_, a2) = cube_of(RadarModelParams::default(), &strong, 3);
+    assert_eq!(e2.as_slice(), a2.as_slice());
+}
+
+#[test]
+fn aggregation_is_deterministic_and_off_without_noise() {
+    let (weak, strong) = clutter_frame(3000, 5);
+    let all: Vec<Scatterer> = weak.iter().chain(&strong).copied().collect();
+    let (mut model, a) = cube_of(RadarModelParams::default(), &all, 9);
+    // Same model reused (accumulators emptied between frames) and a fresh one: same bytes.
+    let mut b = RdaCube::zeros(model.geometry());
+    model.synthesize_cube(&all, &mut ChaCha8Rng::seed_from_u64(9), &mut b).unwrap();
+    assert_eq!(a.as_slice(), b.as_slice());
+    let (_, c) = cube_of(RadarModelParams::default(), &all, 9);
+    assert_eq!(a.as_slice(), c.as_slice());
+    // Noise-free: the threshold is relative to σ_c = 0, so nothing is aggregated.
+    let (_, exact) =
+        cube_of(RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() }.noise_free(), &all, 1);
+    let (_, nf) = cube_of(RadarModelParams::default().noise_free(), &all, 1);
+    assert_eq!(exact.as_slice(), nf.as_slice());
+}
+
+#[test]
+fn negative_threshold_is_a_typed_error() {
+    let p = RadarModelParams { weak_aggregation_threshold: -0.5, ..Default::default() };
+    let e = RadarModel::new(SensorConfig::compact(), p).unwrap_err();
+    assert!(e.to_string().contains("weak_aggregation_threshold"), "{e}");
+}
