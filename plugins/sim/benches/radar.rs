@@ -8,6 +8,13 @@
 //! moving cars. Counts: 500, 2 000 and 10 000 scatterers on `compact`, 2 000 and 10 000 on
 //! `radelft` (the world side's presets give 4 700–11 700 per frame, 80–98 % weak road
 //! clutter); the `empty` cases time the noise alone (the baseline every frame pays).
+//!
+//! Realistic frames: `simulator_frame` is frame 10 of the default `SimSource` preset (its real
+//! scatterer list, ≈ 5 200 scatterers, ≈ 78 % ground); the line printed before it gives
+//! frames/s over frames 10, 20 and 30 with weak-scatterer aggregation (the default) and with
+//! every scatterer painted exactly, interleaved in the same process. `*_exact` cases time the
+//! same frame without aggregation (the before/after comparison; targets: ≥ 50 frames/s compact,
+//! ≥ 2 frames/s radelft).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
@@ -85,20 +92,35 @@ fn simulator_frames(geometry: &str) -> Vec<Vec<Scatterer>> {
     [10usize, 20, 30].iter().map(|&k| source.scatterers_at(k).to_vec()).collect()
 }
 
-/// Frames per second of `model` over `frames` (median of 5 passes), printed beside criterion.
-fn frames_per_second(model: &mut RadarModel, frames: &[Vec<Scatterer>], cube: &mut RdaCube) -> f64 {
+/// Frames per second of `a` and `b` over `frames` (median of 9 passes each, the passes of the two
+/// models interleaved so that both see the same machine load), printed beside criterion.
+fn frames_per_second(
+    a: &mut RadarModel,
+    b: &mut RadarModel,
+    frames: &[Vec<Scatterer>],
+    cube: &mut RdaCube,
+) -> (f64, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let mut times: Vec<f64> = (0..5)
-        .map(|_| {
-            let t = std::time::Instant::now();
-            for f in frames {
-                model.synthesize_cube(f, &mut rng, cube).expect("synthesis");
-            }
-            t.elapsed().as_secs_f64() / frames.len() as f64
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    1.0 / times[2]
+    let mut pass = |model: &mut RadarModel| {
+        let t = std::time::Instant::now();
+        for f in frames {
+            model.synthesize_cube(f, &mut rng, cube).expect("synthesis");
+        }
+        t.elapsed().as_secs_f64() / frames.len() as f64
+    };
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    for _ in 0..9 {
+        ta.push(pass(a));
+        tb.push(pass(b));
+    }
+    ta.sort_by(f64::total_cmp);
+    tb.sort_by(f64::total_cmp);
+    (1.0 / ta[4], 1.0 / tb[4])
+}
+
+/// Default parameters without weak-scatterer aggregation (every scatterer painted exactly).
+fn exact_params() -> RadarModelParams {
+    RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() }
 }
 
 fn bench(c: &mut Criterion) {
@@ -112,11 +134,9 @@ fn bench(c: &mut Criterion) {
         let counts: Vec<usize> = frames.iter().map(Vec::len).collect();
         let weak: Vec<usize> =
             frames.iter().map(|f| f.iter().filter(|s| s.kind == ScattererKind::Ground).count()).collect();
-        let fps = frames_per_second(&mut model, &frames, &mut cube);
         // Baseline in the same process: every scatterer painted exactly (no aggregation).
-        let exact_params = RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() };
-        let mut exact = RadarModel::new(model.sensor().clone(), exact_params).expect("valid model");
-        let fps_exact = frames_per_second(&mut exact, &frames, &mut cube);
+        let mut exact = RadarModel::new(model.sensor().clone(), exact_params()).expect("valid model");
+        let (fps, fps_exact) = frames_per_second(&mut model, &mut exact, &frames, &mut cube);
         println!(
             "{geometry} simulator frames: {counts:?} scatterers ({weak:?} ground): {fps:.1} frames/s \
              (exact painting: {fps_exact:.1} frames/s, ratio {:.2})",
@@ -125,6 +145,9 @@ fn bench(c: &mut Criterion) {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         group.bench_function(format!("{geometry}/simulator_frame"), |b| {
             b.iter(|| model.synthesize_cube(&frames[0], &mut rng, &mut cube).expect("synthesis"));
+        });
+        group.bench_function(format!("{geometry}/simulator_frame_exact"), |b| {
+            b.iter(|| exact.synthesize_cube(&frames[0], &mut rng, &mut cube).expect("synthesis"));
         });
     }
     for (sensor, counts) in
@@ -140,9 +163,16 @@ fn bench(c: &mut Criterion) {
             let scene = street_scene(count, 1);
             let mut rng = ChaCha8Rng::seed_from_u64(2);
             let label = if count == 0 { format!("{name}/empty") } else { format!("{name}/{count}") };
-            group.bench_function(label, |b| {
+            group.bench_function(label.clone(), |b| {
                 b.iter(|| model.synthesize_cube(&scene, &mut rng, &mut cube).expect("synthesis"));
             });
+            if count == 10000 && name == "compact" {
+                // The same frame painted exactly, for the before/after comparison.
+                let mut exact = RadarModel::new(model.sensor().clone(), exact_params()).expect("valid model");
+                group.bench_function(format!("{label}_exact"), |b| {
+                    b.iter(|| exact.synthesize_cube(&scene, &mut rng, &mut cube).expect("synthesis"));
+                });
+            }
         }
     }
     group.finish();

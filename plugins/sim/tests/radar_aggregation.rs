@@ -115,3 +115,48 @@ fn negative_threshold_is_a_typed_error() {
     let e = RadarModel::new(SensorConfig::compact(), p).unwrap_err();
     assert!(e.to_string().contains("weak_aggregation_threshold"), "{e}");
 }
+
+#[test]
+fn aggregation_keeps_the_sub_bin_phase() {
+    // Two boresight scatterers in one range row (fractional rows 19.65 and 20.35), aggregated
+    // (threshold far above them). The kernel's linear phase makes their responses at row 20
+    // differ by 2θ, θ = π·0.35·(M_r − 1)/N_r: with φ₂ = φ₁ + π − 2θ they cancel there exactly,
+    // with φ₂ = φ₁ − 2θ they add. Aggregation must reproduce both (a wrong sign of the sub-bin
+    // phase would leave |1 − e^{−j4θ}| ≈ 1.5 of the amplitude in the cancelling case).
+    let sensor = SensorConfig::compact();
+    let bin = sensor.range_bin_m();
+    let crop = sensor.range_crop.start as f64;
+    let theta = std::f64::consts::PI * 0.35 * (sensor.samples_per_chirp as f64 - 1.0) / sensor.range_fft_size as f64;
+    let pair = |extra: f64| {
+        [(19.65, 0.3), (20.35, 0.3 + extra - 2.0 * theta)].map(|(rho, phase_rad): (f64, f64)| Scatterer {
+            position: Vector3::new((rho + crop) * bin, 0.0, 0.0),
+            velocity: Vector3::zeros(),
+            // Equal amplitudes: RCS ∝ R⁴ undoes the (R_ref/R)² of the radar equation.
+            rcs_m2: ((rho + crop) / (19.65 + crop)).powi(4),
+            phase_rad,
+            kind: ScattererKind::Static,
+        })
+    };
+    let exact_params = RadarModelParams { weak_aggregation_threshold: 0.0, ..Default::default() };
+    let agg_params = RadarModelParams { weak_aggregation_threshold: 1e4, ..Default::default() };
+    let (model, exact_add) = cube_of(exact_params.clone(), &pair(0.0), 4);
+    let (_, agg_add) = cube_of(agg_params.clone(), &pair(0.0), 4);
+    assert_ne!(exact_add.as_slice(), agg_add.as_slice(), "not aggregated");
+    let v = exact_add.view();
+    let (mut best, mut cell) = (0.0f32, (0, 0, 0));
+    for ((r, d, a), &x) in v.indexed_iter() {
+        if x > best {
+            (best, cell) = (x, (r, d, a));
+        }
+    }
+    assert_eq!(cell.0, 20, "peak row");
+    let floor = model.noise_floor() as f32;
+    assert!(best > 100.0 * floor, "pair peak {best} vs floor {floor}");
+    let at = |c: &RdaCube| c.view()[[cell.0, cell.1, cell.2]];
+    let db = 20.0 * (at(&agg_add) / best).log10();
+    assert!(db.abs() < 0.5, "adding pair: aggregated {} vs exact {best} ({db} dB)", at(&agg_add));
+    let (_, exact_cancel) = cube_of(exact_params, &pair(std::f64::consts::PI), 4);
+    let (_, agg_cancel) = cube_of(agg_params, &pair(std::f64::consts::PI), 4);
+    assert!(at(&exact_cancel) < 5.0 * floor, "exact cancelling pair {}", at(&exact_cancel));
+    assert!(at(&agg_cancel) < 5.0 * floor, "aggregated cancelling pair {} (floor {floor})", at(&agg_cancel));
+}

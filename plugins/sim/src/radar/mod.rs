@@ -117,8 +117,8 @@
 //! painted exactly, and noise-free models (σ_c = 0) never aggregate. Measured
 //! (`tests/radar_aggregation.rs`, compact, 6 000 scatterers of which 90 % road clutter, same
 //! noise): over the 24 463 cells above 3× the noise floor the mean |dB difference| to the exact
-//! synthesis is 0.042 dB, no cell differs by more than 1 dB, and the cube's median and mean
-//! move by < 0.01 %.
+//! synthesis is 0.042 dB, 41 of them (0.17 %) differ by more than 1 dB and none by more than
+//! 3 dB, and the cube's median and mean move by < 0.01 %.
 //!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
 //! sums its scatterers in list order and draws its noise from its own xoshiro256++ stream
@@ -137,15 +137,17 @@
 //! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
 //!
 //! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
-//! Measured under a machine load of 5–9 on 2 cores (numbers vary by that much).
-//! **Simulator frames** (`SimSource`, default preset, frames 10/20/30: 5 167, 5 352 and 4 434
-//! scatterers, 76–78 % ground): compact 6.5–7.4 ms/frame with aggregation (≈ 140 frames/s;
-//! 2 499 painted + 425 aggregates instead of 5 167) against 13.6 ms painting every scatterer
-//! exactly, same process; radelft 43–80 ms (12–23 frames/s). **Street-scene-like synthetic
-//! sets** (road clutter, facades, parked cars, poles, two moving cars; ego 10 m/s): compact
-//! 500 scatterers 3.3 ms, 2 000 3.3 ms, 10 000 17.6–22 ms (≈ 50 frames/s; 6 206 painted +
-//! 1 010 aggregates), noise alone 1.0 ms; radelft 2 000 scatterers 125 ms/frame, 10 000
-//! 292 ms (3.4 frames/s), noise alone 112 ms (earlier figures, unchanged code path).
+//! Latest run (machine load ≈ 5–9 on the 2 cores; numbers vary by tens of % with it), criterion
+//! medians, with weak-scatterer aggregation (the default) and, same run, painting every
+//! scatterer exactly (`*_exact`). **Simulator frames** (`SimSource`, default preset; frame 10:
+//! 5 167 scatterers, 78 % ground, of which 2 668 are aggregated into 425 cells): compact
+//! 8.1 ms/frame (exact 8.3 ms; over frames 10/20/30 interleaved 138 frames/s, exact 113),
+//! radelft 74 ms (exact 80 ms; no aggregation on radelft: 14 frames/s). **Street-scene-like
+//! synthetic sets** (road clutter, facades, parked cars, poles, two moving cars; ego 10 m/s):
+//! compact 500 scatterers 2.8 ms, 2 000 6.1 ms, 10 000 16.2 ms ≈ 62 frames/s (exact 19.7 ms;
+//! 6 206 painted + 1 010 aggregates), noise alone 0.83 ms; radelft 2 000 scatterers 66 ms,
+//! 10 000 151 ms (6.6 frames/s), noise alone 46 ms. Earlier runs under a load of 7–13 gave
+//! about twice these times (compact 10 000 ≈ 60 ms, radelft 10 000 ≈ 292 ms).
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the
