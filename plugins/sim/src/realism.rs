@@ -6,6 +6,10 @@
 //! (thesis-summary.md, DESIGN.md §2): points on objects (not ground, not the ego vehicle) with a
 //! height 0.1–2.5 m above the true road surface, moved into the radar frame, projected to the
 //! nearest (range, azimuth) bin; per valid azimuth column the nearest such bin, or no-hit = R.
+//! **Kerbs count as ground surface**, not obstacles: a 12 cm kerb and the pavement behind it are
+//! part of the surface the thesis' pipeline segments as ground (Patchwork++ accepts such steps
+//! as ground, and the 0.1 m lower band exists to drop "very low structures", thesis §3.1.2), so
+//! the truth rule treats them the same way.
 
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
@@ -19,6 +23,7 @@ use crate::error::SimError;
 use crate::lidar::{HitKind, PointTruth};
 use crate::radar::RadarModel;
 use crate::scatterer::{Scatterer, ScattererKind};
+use crate::scene::ObjectClass;
 use crate::source::SimSource;
 
 /// Label height band above the road, m (thesis eqs. 3.3–3.4).
@@ -37,7 +42,11 @@ pub fn first_return_from_truth(
     out.clear();
     out.resize(geometry.azimuth_bins(), r);
     for (p, t) in points.iter().zip(truth) {
-        if t.kind != HitKind::Object || t.height_above_road_m < LABEL_HEIGHT_M.0 || t.height_above_road_m > LABEL_HEIGHT_M.1 {
+        if t.kind != HitKind::Object
+            || t.class == Some(ObjectClass::Kerb)
+            || t.height_above_road_m < LABEL_HEIGHT_M.0
+            || t.height_above_road_m > LABEL_HEIGHT_M.1
+        {
             continue;
         }
         let q = lidar_to_radar * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
@@ -220,7 +229,11 @@ pub fn evaluate(config: SimConfig) -> Result<PresetRealism, SimError> {
         scene_number: config.preset.scene_number(),
         frames: config.frames,
         no_hit_share: if valid_cols > 0 { no_hit as f64 / valid_cols as f64 } else { f64::NAN },
-        first_return_quartiles_m: [quantile(&hit_ranges, 0.25), quantile(&hit_ranges, 0.5), quantile(&hit_ranges, 0.75)],
+        first_return_quartiles_m: [
+            quantile(&hit_ranges, 0.25),
+            quantile(&hit_ranges, 0.5),
+            quantile(&hit_ranges, 0.75),
+        ],
         noise_floor,
         car_snr_db,
         peaks_per_frame: peaks as f64 / n,

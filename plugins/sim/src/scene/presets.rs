@@ -158,6 +158,9 @@ impl SceneParams {
     }
 }
 
+/// Setback from the kerb, length range, depth, height range, probability of a gap (m).
+type BuildingRow = (f64, [f64; 2], f64, [f64; 2], f64);
+
 /// What a preset puts along its roads (densities per 100 m of road and side).
 #[derive(Clone, Debug)]
 struct Spec {
@@ -165,7 +168,7 @@ struct Spec {
     kerbs: bool,
     sidewalk: f64,
     /// (setback from the kerb, length range, depth, height range, probability of a gap).
-    buildings: Option<(f64, [f64; 2], f64, [f64; 2], f64)>,
+    buildings: Option<BuildingRow>,
     parked_per_100m: f64,
     /// Parked perpendicular in rows (parking lot) rather than along the kerb.
     parking_rows: bool,
@@ -424,6 +427,9 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let centre =
         Arc::new(Path::from_segments([0.0, 0.0], start_heading, &route_segments(preset, length, &mut rng), 0.5));
     let hw = sp.half_width;
+    // Cars parked along the kerb get their own 2.2 m lane outside the driving lanes.
+    let parking_lane = if sp.parked_per_100m > 0.0 && !sp.parking_rows { 2.2 } else { 0.0 };
+    let edge = hw + parking_lane;
     let ego_route = Arc::new(centre.offset(-0.5 * hw));
     let od = params.object_density;
     let ad = params.actor_density;
@@ -441,7 +447,11 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     }
     let cross_half = 3.5;
     let clear = |s: f64, margin: f64| junctions.iter().all(|j| (s - j).abs() > cross_half + margin);
-    let mut roads = vec![Road { centreline: centre.clone(), half_width_m: hw }];
+    // An interval [a, b] of the route stays clear of every junction by `margin`.
+    let clear_span = |a: f64, b: f64, margin: f64| {
+        junctions.iter().all(|j| *j < a - cross_half - margin || *j > b + cross_half + margin)
+    };
+    let mut roads = vec![Road { centreline: centre.clone(), half_width_m: edge }];
 
     // Terrain: grade along the start heading, a long wave and speed humps across the road.
     let (gs, gc) = start_heading.sin_cos();
@@ -465,7 +475,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             along: [-p.heading.sin(), p.heading.cos()],
             height_m: rng.gen_range(0.05..0.09),
             half_width_m: rng.gen_range(1.8..2.5),
-            half_length_m: hw,
+            half_length_m: edge,
         });
     }
     let terrain = Terrain::new(
@@ -483,7 +493,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             while s < total {
                 if clear(s, 1.0) {
-                    let (p, h) = along(&centre, s + 0.5, side * (hw + 0.1));
+                    let (p, h) = along(&centre, s + 0.5, side * (edge + 0.1));
                     b.add_static(
                         ObjectClass::Kerb,
                         vec![block(ObjectClass::Kerb, 0.0, 0.0, -0.2, 0.12, 1.0, 0.2)],
@@ -500,12 +510,8 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 let len = rng.gen_range(len_r[0]..len_r[1]);
                 let mid = s + 0.5 * len;
-                if rng.gen_bool(1.0 - gap.clamp(0.0, 1.0))
-                    && rng.gen_bool(od.min(1.0))
-                    && clear(s, 8.0)
-                    && clear(s + len, 8.0)
-                {
-                    let off = hw + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
+                if rng.gen_bool(1.0 - gap.clamp(0.0, 1.0)) && rng.gen_bool(od.min(1.0)) && clear_span(s, s + len, 8.0) {
+                    let off = edge + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
                     let (p, h) = along(&centre, mid, side * off);
                     let height = rng.gen_range(h_r[0]..h_r[1]);
                     b.add_static(
@@ -516,7 +522,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     );
                     // Front hedges of houses (suburban).
                     if sp.hedge_prob > 0.0 && rng.gen_bool(sp.hedge_prob) {
-                        let (hp, hh) = along(&centre, mid, side * (hw + sp.hedge_offset));
+                        let (hp, hh) = along(&centre, mid, side * (edge + sp.hedge_offset));
                         let hheight = rng.gen_range(1.0..1.9);
                         b.add_static(
                             ObjectClass::Hedge,
@@ -541,7 +547,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 let len = rng.gen_range(8.0..25.0);
                 if rng.gen_bool(sp.hedge_prob * od.min(1.0)) {
-                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (hw + sp.hedge_offset));
+                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (edge + sp.hedge_offset));
                     b.add_static(
                         ObjectClass::Hedge,
                         vec![block(ObjectClass::Hedge, 0.0, 0.0, -0.2, 1.6, len, 1.2)],
@@ -579,7 +585,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                 if !clear(s, 6.0) {
                     continue;
                 }
-                let (p, h) = along(&centre, s, side * (hw - 1.0));
+                let (p, h) = along(&centre, s, side * (hw + 0.5 * parking_lane + rng.gen_range(-0.1..0.1)));
                 let yaw = h + if side > 0.0 { PI } else { 0.0 } + rng.gen_range(-0.04..0.04);
                 if b.objects.iter().rev().take(40).any(|o| {
                     o.class == ObjectClass::Car
@@ -600,7 +606,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = rng.gen_range(0.0..spacing);
             while s < total {
                 if clear(s, 3.0) && rng.gen_bool((0.85 * od).min(1.0)) {
-                    let off = hw + sp.tree_offset + rng.gen_range(-0.5..0.5);
+                    let off = edge + sp.tree_offset + rng.gen_range(-0.5..0.5);
                     let (p, _) = along(&centre, s, side * off);
                     b.add_static(
                         ObjectClass::TreeTrunk,
@@ -617,7 +623,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = rng.gen_range(0.0..spacing) + if side > 0.0 { 0.0 } else { 0.5 * spacing };
             while s < total {
                 if clear(s, 1.0) && rng.gen_bool(od.min(1.0)) {
-                    let off = hw + sp.sidewalk.min(1.0) + 0.5;
+                    let off = edge + sp.sidewalk.min(1.0) + 0.5;
                     let (p, _) = along(&centre, s, side * off);
                     b.add_static(
                         ObjectClass::Pole,
@@ -631,9 +637,20 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         }
         // Guard rail on the right-hand side: 4 m beams on posts every 4 m.
         if sp.guard_rail && side < 0.0 && od > 0.0 {
+            // Intermittent runs (embankments, bridges) beyond a 4 m shoulder and verge.
             let mut s = 0.0;
+            let mut run_end = 0.0;
+            let mut present = rng.gen_bool(0.5);
             while s < total {
-                let (p, h) = along(&centre, s + 2.0, side * (hw + 1.2));
+                if s >= run_end {
+                    present = !present;
+                    run_end = s + if present { rng.gen_range(30.0..90.0) } else { rng.gen_range(60.0..200.0) };
+                }
+                if !present {
+                    s += 4.0;
+                    continue;
+                }
+                let (p, h) = along(&centre, s + 2.0, side * (hw + 4.0));
                 let parts = vec![
                     block(ObjectClass::GuardRail, 0.0, 0.0, 0.45, 0.78, 4.0, 0.12),
                     block(ObjectClass::GuardRail, -1.9, 0.08, -0.2, 0.75, 0.12, 0.12),
@@ -647,7 +664,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             while s < total {
                 if clear(s, 2.0) && rng.gen_bool((0.8 * od).min(1.0)) {
-                    let (p, h) = along(&centre, s + 2.5, side * (hw + off));
+                    let (p, h) = along(&centre, s + 2.5, side * (edge + off));
                     b.add_static(
                         ObjectClass::Fence,
                         vec![block(ObjectClass::Fence, 0.0, 0.0, 0.0, 1.8, 5.0, 0.05)],
@@ -671,7 +688,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         if let (Some((setback, len_r, depth, h_r, _)), true) = (sp.buildings, od > 0.0) {
             for side in [1.0f64, -1.0] {
                 for half in [1.0f64, -1.0] {
-                    let mut d = hw + sp.sidewalk + setback + 1.0;
+                    let mut d = edge + sp.sidewalk + setback + 1.0;
                     while d < 60.0 {
                         let len = rng.gen_range(len_r[0]..len_r[1]).min(20.0);
                         let mid = 70.0 + half * (d + 0.5 * len);
@@ -711,29 +728,35 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let per = |d: f64| ((d * ad * total / 100.0).round()) as usize;
     let same = Arc::new(centre.offset(-0.5 * hw));
     let oncoming = Arc::new(centre.reversed().offset(-0.5 * hw));
-    for _ in 0..per(sp.cars_ahead_per_100m) {
+    // The first actor of each kind starts in view ahead of the ego (which starts near s = 10 m),
+    // the rest anywhere along the route.
+    let n_ahead = per(sp.cars_ahead_per_100m);
+    for k in 0..n_ahead {
         let speed = sp.cruise * rng.gen_range(1.05..1.3) + 0.5;
+        let s0 = if k == 0 { rng.gen_range(25.0..45.0) } else { rng.gen_range(25.0..total) };
         b.add(
             ObjectClass::Car,
             car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
-            Motion::Path { path: same.clone(), s0: rng.gen_range(25.0..total), speed },
+            Motion::Path { path: same.clone(), s0, speed },
         );
     }
-    for _ in 0..per(sp.cars_oncoming_per_100m) {
+    for k in 0..per(sp.cars_oncoming_per_100m) {
+        let s0 = if k == 0 { total - rng.gen_range(40.0..90.0) } else { rng.gen_range(0.0..total) };
         b.add(
             ObjectClass::Car,
             car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
-            Motion::Path { path: oncoming.clone(), s0: rng.gen_range(0.0..total), speed: rng.gen_range(5.0..12.0) },
+            Motion::Path { path: oncoming.clone(), s0, speed: rng.gen_range(5.0..12.0) },
         );
     }
-    for _ in 0..per(sp.cyclists_per_100m) {
-        let dir_same = rng.gen_bool(0.5);
-        let off = -(hw - 0.6);
+    for k in 0..per(sp.cyclists_per_100m) {
+        let dir_same = k == 0 || rng.gen_bool(0.5);
+        let off = -(hw - 0.4);
         let path = if dir_same { centre.offset(off) } else { centre.reversed().offset(off) };
+        let s0 = if k == 0 { rng.gen_range(25.0..50.0) } else { rng.gen_range(0.0..total) };
         b.add(
             ObjectClass::Cyclist,
             cyclist_parts(),
-            Motion::Path { path: Arc::new(path), s0: rng.gen_range(0.0..total), speed: rng.gen_range(3.0..6.0) },
+            Motion::Path { path: Arc::new(path), s0, speed: rng.gen_range(3.0..6.0) },
         );
     }
     for _ in 0..per(sp.peds_per_100m) {
@@ -742,8 +765,8 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         if rng.gen_bool(0.25) {
             // Crossing the road, starting after a wait.
             let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            let (a, _) = along(&centre, s, side * (hw + 1.5));
-            let (c, _) = along(&centre, s + rng.gen_range(-2.0..2.0), -side * (hw + 1.5));
+            let (a, _) = along(&centre, s, side * (edge + 1.5));
+            let (c, _) = along(&centre, s + rng.gen_range(-2.0..2.0), -side * (edge + 1.5));
             b.add(
                 ObjectClass::Pedestrian,
                 pedestrian_parts(),
@@ -751,7 +774,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             );
         } else {
             let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            let walk = centre.offset(side * (hw + 0.3 + 0.6 * sp.sidewalk.max(1.5)));
+            let walk = centre.offset(side * (edge + 0.3 + 0.6 * sp.sidewalk.max(1.5)));
             let path = if rng.gen_bool(0.5) { walk } else { walk.reversed() };
             b.add(ObjectClass::Pedestrian, pedestrian_parts(), Motion::Path { path: Arc::new(path), s0: s, speed });
         }
