@@ -137,17 +137,19 @@
 //! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
 //!
 //! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
-//! Latest run (machine load ≈ 5–9 on the 2 cores; numbers vary by tens of % with it), criterion
-//! medians, with weak-scatterer aggregation (the default) and, same run, painting every
-//! scatterer exactly (`*_exact`). **Simulator frames** (`SimSource`, default preset; frame 10:
-//! 5 167 scatterers, 78 % ground, of which 2 668 are aggregated into 425 cells): compact
-//! 8.1 ms/frame (exact 8.3 ms; over frames 10/20/30 interleaved 138 frames/s, exact 113),
-//! radelft 74 ms (exact 80 ms; no aggregation on radelft: 14 frames/s). **Street-scene-like
+//! Criterion medians under a machine load of ≈ 3–9 on the 2 cores (numbers vary by tens of %
+//! with it, so sequential criterion cases compare poorly; the interleaved frames/s line is the
+//! fairer ratio). Default (weak-scatterer aggregation) and, same run, every scatterer painted
+//! exactly (`*_exact`). **Simulator frames** (`SimSource`, default preset, frames 10/20/30:
+//! 6 322, 5 193 and 5 839 scatterers, ≈ 80 % ground): compact interleaved 143 frames/s
+//! (exact 127; an earlier world version: 138 vs 113), criterion 5.6–8.1 ms/frame either way;
+//! radelft (no aggregation there) 25 frames/s interleaved, 56–80 ms/frame. **Street-scene-like
 //! synthetic sets** (road clutter, facades, parked cars, poles, two moving cars; ego 10 m/s):
-//! compact 500 scatterers 2.8 ms, 2 000 6.1 ms, 10 000 16.2 ms ≈ 62 frames/s (exact 19.7 ms;
-//! 6 206 painted + 1 010 aggregates), noise alone 0.83 ms; radelft 2 000 scatterers 66 ms,
-//! 10 000 151 ms (6.6 frames/s), noise alone 46 ms. Earlier runs under a load of 7–13 gave
-//! about twice these times (compact 10 000 ≈ 60 ms, radelft 10 000 ≈ 292 ms).
+//! compact 500 scatterers 2.8 ms, 2 000 6.1 ms, 10 000 13.6–16.2 ms ≈ 60–70 frames/s (exact
+//! 19.7–20.2 ms; 6 206 painted + 1 010 aggregates), noise alone 0.83 ms; radelft 2 000
+//! scatterers 66 ms, 10 000 151 ms (6.6 frames/s), noise alone 46 ms. Earlier runs under a
+//! load of 7–13 gave two to three times these times (compact 10 000 ≈ 60 ms, radelft 10 000
+//! ≈ 292 ms).
 //!
 //! # Sensors
 //! Both shipped sensors work unchanged (the model reads everything from the
