@@ -30,8 +30,9 @@ impl AdcFrame {
     pub fn dim(&self) -> (usize, usize, usize) {
         self.data.dim()
     }
-    /// Error unless the frame's shape fits the sensor and every sample is finite.
-    pub fn check(&self, sensor: &SensorConfig) -> Result<()> {
+    /// Error unless the frame's shape (samples, loops, channels) fits the sensor; the message
+    /// names the axis that is wrong.
+    pub fn check_shape(&self, sensor: &SensorConfig) -> Result<()> {
         let expected = (sensor.samples_per_chirp, sensor.chirp_loops, sensor.virtual_channels());
         if self.dim() != expected {
             let (s, l, c) = self.dim();
@@ -48,6 +49,11 @@ impl AdcFrame {
                 format!("({s}, {l}, {c})"),
             ));
         }
+        Ok(())
+    }
+    /// Error unless the frame's shape fits the sensor and every sample is finite.
+    pub fn check(&self, sensor: &SensorConfig) -> Result<()> {
+        self.check_shape(sensor)?;
         if let Some(((s, l, c), v)) = self.data.indexed_iter().find(|(_, v)| !(v.re.is_finite() && v.im.is_finite())) {
             return Err(Error::NonFinite {
                 what: "ADC sample".into(),

@@ -449,24 +449,7 @@ impl CascadeFrontend {
 
     /// Process one frame into `out` (the cube must have the geometry's shape).
     pub fn run(&mut self, adc: &AdcFrame, out: &mut RdaCube) -> Result<(), FrontendError> {
-        let s = &self.sensor;
-        let expected = (s.samples_per_chirp, s.chirp_loops, s.virtual_channels());
-        if adc.dim() != expected {
-            let (n, l, v) = adc.dim();
-            let axis = if n != expected.0 {
-                "sample count"
-            } else if l != expected.1 {
-                "chirp-loop count"
-            } else {
-                "virtual-channel count"
-            };
-            return Err(Error::shape(
-                format!("ADC frame for sensor `{}` ({axis})", s.name),
-                format!("{expected:?} (samples, loops, channels)"),
-                format!("({n}, {l}, {v})"),
-            )
-            .into());
-        }
+        adc.check_shape(&self.sensor)?;
         out.check_geometry(&self.geometry)?;
         let standard;
         let samples: &[Complex32] = match adc.data.as_slice() {
