@@ -8,16 +8,21 @@
 //! TDMA correction) the second channel of each overlap pair — 118 of 192 for RaDelft. Their
 //! list, in processing order, is `used`; `c` below indexes it.
 //!
-//! 1. **Range** (parallel over loops): for loop l, gather the (N × C) slab, window (w_r/N_r,
-//!    the 1/N_r scaling folded into the window), zero pad to N_r, C FFTs in one call, keep the
-//!    range crop → `range_spectra[l][c][r]` (contiguous per loop, so each task owns a chunk).
-//! 2. **Doppler, TDMA, azimuth** (parallel over tiles of a few range bins, fused so the
-//!    range–Doppler data never round-trip through memory): gather
-//!    `range_spectra[·][c][r0..r0+T]` (a cache line per loop and channel) into
-//!    `tile[r][c][loop]`, window (w_d/N_d), Doppler FFTs, then per range bin the TDMA
-//!    hypothesis test (vectorised over Doppler), the corrected and windowed ULA lines
-//!    `az[d][element]`, D azimuth FFTs in one call, fftshift + crop + |·| straight into the
-//!    caller's cube row `out[r][d][·]` and the Doppler-fold row `fold[r][·]`.
+//! The range and Doppler transforms are separable (each window multiplies along one axis), so
+//! the Doppler FFT runs first: the intermediate is then N·D·C values rather than the
+//! zero-padded, cropped R·L·C (half the size for RaDelft), and the frame is read in its own
+//! order.
+//!
+//! 1. **Doppler** (parallel over blocks of 8 samples): per sample n the (L × V) slab is
+//!    contiguous in the frame; window (w_r[n]/N_r · w_d[l]/N_d, the scalings folded in), a
+//!    blocked transpose into C lines, zero pad to N_d, C FFTs in one call. The block's spectra
+//!    go to `doppler_spectra[d][c][n]` as runs of 8 consecutive samples (a cache line each).
+//! 2. **Range, TDMA, azimuth** (parallel over Doppler bins, fused so the data never round-trip
+//!    through memory): the (C × N) block of bin d is contiguous; zero pad to N_r, C range FFTs,
+//!    then over the cropped range rows (vectorised along range) the TDMA hypothesis test and
+//!    the corrected, windowed ULA lines, transposed a few rows at a time into
+//!    `az[r][element]`; azimuth FFTs; fftshift + crop + |·| straight into the caller's cube
+//!    `out[r][d][·]` and the Doppler-fold column `fold[·][d]`.
 //!
 //! Scratch buffers live in per-worker pools built at construction (index = rayon worker id), so
 //! a frame allocates nothing; FFT plans are built once.
@@ -34,11 +39,6 @@ use radar_ogm::{AdcFrame, Error, PolarGeometry, RadarFrontend, RdaCube, SensorCo
 
 use crate::error::FrontendError;
 use crate::params::FrontendParams;
-
-/// Range bins per stage-2 task: small enough that the tile's range–Doppler data
-/// (T·C·D complex, ~480 KiB for RaDelft) stay in L2, large enough that the gather from
-/// `range_spectra` reads whole cache lines.
-const RANGE_TILE: usize = 4;
 
 /// Window coefficients w[k] / scale, modulated by e^{j2π⌊N/2⌋k/N}: the N-point DFT of the
 /// modulated input is the fftshifted DFT of the plain one (X[b − ⌊N/2⌋] at b), for any N, so
@@ -167,19 +167,20 @@ impl TdmaPlan {
 }
 
 impl TdmaPlan {
-    /// One step of the majority vote for every Doppler bin of a row: `sums[b0]` is the
-    /// cumulative overlap sum Σ_{p≤n} x_A·conj(x_B) at shifted bin b0; adds one vote to the
+    /// One step of the majority vote for many cells of one shifted Doppler bin `b0`: `sums[i]`
+    /// is the cumulative overlap sum Σ_{p≤n} x_A·conj(x_B) of cell i; adds one vote to its
     /// nearest hypothesis (as [`nearest_hypothesis`](Self::nearest_hypothesis)) in
-    /// `votes[b0·T + h]`. `arg` is scratch of length D. The first loop is branch-free and
-    /// vectorises; the exact atan2 runs only within 1e-3 of a half-way point.
+    /// `votes[i·T + h]`. `arg` is scratch of at least `sums.len()`. The first loop is
+    /// branch-free and vectorises; the exact atan2 runs only within 1e-3 of a half-way point.
     #[inline(always)]
-    pub fn vote(&self, sums: &[Complex32], votes: &mut [u16], arg: &mut [f32]) {
+    pub fn vote(&self, b0: usize, sums: &[Complex32], votes: &mut [u16], arg: &mut [f32]) {
         let t = self.tx_slots;
         let scale = -(t as f32) / std::f32::consts::TAU;
-        for ((a, s), base) in arg.iter_mut().zip(sums).zip(&self.vote_base) {
+        let base = self.vote_base[b0];
+        for (a, s) in arg.iter_mut().zip(sums) {
             *a = fast_atan2(s.im, s.re) * scale + base;
         }
-        for (b0, (&a, s)) in arg.iter().zip(sums).enumerate() {
+        for (i, (&a, s)) in arg.iter().zip(sums).enumerate() {
             let mut k = a as usize;
             let frac = a - k as f32;
             if !(1e-3..=1.0 - 1e-3).contains(&frac) {
@@ -189,7 +190,7 @@ impl TdmaPlan {
                 k = exact.floor().max(0.0) as usize;
             }
             let h = self.residue[k.min(self.residue.len() - 1)];
-            votes[b0 * t + h] += 1;
+            votes[i * t + h] += 1;
         }
     }
 }
@@ -215,38 +216,96 @@ fn fast_atan2(y: f32, x: f32) -> f32 {
     }
 }
 
-/// A raw pointer shared by the range-stage tasks, each writing its own disjoint runs.
-struct SharedMut(*mut Complex32);
-// SAFETY: only used for writes to disjoint regions (see `range_stage`).
-unsafe impl Sync for SharedMut {}
-impl SharedMut {
-    fn get(&self) -> *mut Complex32 {
+/// |x| for each x: sqrt(re² + im²), not `norm()` (libm hypot is several times slower; the
+/// magnitudes are far from f32 overflow).
+#[inline(always)]
+fn magnitudes(dst: &mut [f32], src: &[Complex32]) {
+    for (o, x) in dst.iter_mut().zip(src) {
+        *o = (x.re * x.re + x.im * x.im).sqrt();
+    }
+}
+
+/// [`magnitudes`] with AVX2: 8 values per step as p·rsqrt(p) with one Newton step (relative
+/// error ≈ 2e-7, against 6e-8 for the correctly rounded sqrt; the square root instruction
+/// would dominate the kernel). A vector holding p = 0 or a subnormal p, where rsqrt overflows,
+/// is redone with the exact square root.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn magnitudes_avx2(dst: &mut [f32], src: &[Complex32]) {
+    use std::arch::x86_64::*;
+    let n = dst.len().min(src.len());
+    let full = n / 8 * 8;
+    let (half, three_halves, smallest) = (_mm256_set1_ps(0.5), _mm256_set1_ps(1.5), _mm256_set1_ps(f32::MIN_POSITIVE));
+    let mut k = 0;
+    while k < full {
+        // SAFETY: k + 8 ≤ n, so the 16 floats read from src (Complex32 is two f32, repr(C))
+        // and the 8 written to dst are in bounds.
+        let p = src.as_ptr().add(k) as *const f32;
+        let (a, b) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
+        // hadd of the squares gives the powers in complex order 0 1 4 5 | 2 3 6 7.
+        let h = _mm256_hadd_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b));
+        let power = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(h), 0b11_01_10_00));
+        let y = _mm256_rsqrt_ps(power);
+        // Newton: y ← y·(1.5 − 0.5·p·y²)
+        let y = _mm256_mul_ps(y, _mm256_fnmadd_ps(_mm256_mul_ps(half, power), _mm256_mul_ps(y, y), three_halves));
+        let mut m = _mm256_mul_ps(power, y);
+        if _mm256_movemask_ps(_mm256_cmp_ps(power, smallest, _CMP_LT_OQ)) != 0 {
+            m = _mm256_sqrt_ps(power);
+        }
+        _mm256_storeu_ps(dst.as_mut_ptr().add(k), m);
+        k += 8;
+    }
+    magnitudes(&mut dst[full..n], &src[full..n]);
+}
+
+/// Samples per stage-1 task: one cache line of each (d, c) run of `doppler_spectra`.
+const SAMPLE_BLOCK: usize = 8;
+/// Range rows per azimuth batch in stage 2: the batch's lines (8 × N_az complex) stay in L1,
+/// and each ULA element's read during the transpose is one cache line.
+const AZ_ROWS: usize = 8;
+
+/// A raw pointer shared by the tasks of one stage, each writing its own disjoint cells.
+struct SharedMut<T>(*mut T);
+// SAFETY: only used for writes to disjoint regions (see the stages' safety comments); the
+// pointee types are plain numbers.
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+impl<T> SharedMut<T> {
+    fn get(&self) -> *mut T {
         self.0
     }
 }
 
-/// Per-worker scratch of the range stage.
-struct RangeScratch {
+/// Per-worker scratch of the Doppler stage.
+struct DopplerScratch {
+    /// [c][k][loop] lines of the block's samples (k = n − n0), zero padded to N_d,
+    /// transformed in place.
     lines: Vec<Complex32>,
     fft: Vec<Complex32>,
+    /// w_r[n]·w_d[l] of the sample being processed.
+    window: Vec<Complex32>,
 }
 
-/// Per-worker scratch of the fused Doppler / TDMA / azimuth stage.
-struct TileScratch {
-    /// [r][c][d] range–Doppler spectra of the tile (Doppler already fftshifted).
-    doppler: Vec<Complex32>,
-    doppler_fft: Vec<Complex32>,
-    /// [d][element] azimuth lines.
+/// Per-worker scratch of the fused range / TDMA / azimuth stage.
+struct RangeScratch {
+    /// [c][range FFT bin] of one Doppler bin, transformed in place.
+    lines: Vec<Complex32>,
+    fft: Vec<Complex32>,
+    /// Cumulative overlap sums per range row.
+    overlap_sum: Vec<Complex32>,
+    /// Per-row rounding argument of the hypothesis search.
+    arg: Vec<f32>,
+    /// Votes [r][h].
+    votes: Vec<u16>,
+    /// e^{−j·slot·Δφ_h} of the Doppler bin being processed, [h][slot].
+    table: Vec<Complex32>,
+    /// The selected correction per row, [slot][r].
+    correction: Vec<Complex32>,
+    /// [row in batch][element] azimuth lines.
     azimuth: Vec<Complex32>,
     azimuth_fft: Vec<Complex32>,
-    /// Cumulative overlap sums per (shifted) Doppler bin.
-    overlap_sum: Vec<Complex32>,
-    /// Votes [d][h].
-    /// Per-bin rounding argument of the hypothesis search.
-    hypothesis: Vec<f32>,
-    votes: Vec<u16>,
-    /// Phase correction [d][slot].
-    correction: Vec<Complex32>,
 }
 
 /// The TI MMWCAS cascade chain (RaDelft devkit) as a [`RadarFrontend`].
@@ -257,6 +316,7 @@ struct TileScratch {
 /// range–Doppler cell chosen by a majority vote over the cumulative subsets of the overlap
 /// pairs, tested on uncorrected data; TX slot t is multiplied by e^{−j·t·Δφ}); the azimuth-only
 /// ULA in position order, Hann, N_az-point FFT (unscaled), fftshift, azimuth crop; magnitude.
+/// (The two first FFTs commute; they run Doppler first, see the module docs.)
 ///
 /// With the DESIGN.md §2 ADC model a target at range R, radial velocity v and azimuth θ lands at
 /// range row R/Δr − crop_start, Doppler bin ⌊D/2⌋ + v/Δv (folded into 0..D) and azimuth column
@@ -283,13 +343,13 @@ pub struct CascadeFrontend {
     /// Overlap pairs (slot k, slot k+1) as indices into `used`.
     pairs: Vec<(usize, usize)>,
     tdma: TdmaPlan,
-    /// Range spectra (cropped, scaled), tile-major: [range tile][loop][c][row in tile], so
-    /// that each stage-2 task reads one contiguous block.
-    range_spectra: Vec<Complex32>,
+    /// Doppler spectra (windowed, scaled, fftshifted), [d][c][n]: each stage-2 task reads one
+    /// contiguous block.
+    doppler_spectra: Vec<Complex32>,
     /// (R, D) devkit `dopplerFold` of the last frame.
     fold: Array2<i16>,
+    doppler_pool: Vec<Mutex<DopplerScratch>>,
     range_pool: Vec<Mutex<RangeScratch>>,
-    tile_pool: Vec<Mutex<TileScratch>>,
 }
 
 impl std::fmt::Debug for CascadeFrontend {
@@ -308,6 +368,18 @@ fn lock<T>(pool: &[Mutex<T>]) -> std::sync::MutexGuard<'_, T> {
     // A poisoned lock only means another task panicked mid-frame; the scratch content is
     // overwritten before use, so it is safe to keep going.
     pool[k].lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Whether the AVX2 + FMA kernels can run on this CPU.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 impl CascadeFrontend {
@@ -352,35 +424,38 @@ impl CascadeFrontend {
         let azimuth_window =
             shifting_window(&params.azimuth_window.coefficients(ula.len()), sensor.azimuth_fft_size, 1.0);
 
-        let tdma = TdmaPlan::new(sensor.tx_slots(), sensor.doppler_fft_size, params.tdma_devkit_index_offset);
+        let t_slots = sensor.tx_slots();
+        let tdma = TdmaPlan::new(t_slots, sensor.doppler_fft_size, params.tdma_devkit_index_offset);
         let (r_bins, d_bins, _) = geometry.cube_shape();
         let c = used.len();
         let workers = rayon::current_num_threads().max(1);
         let zero = Complex32::new(0.0, 0.0);
+        let doppler_pool = (0..workers)
+            .map(|_| {
+                Mutex::new(DopplerScratch {
+                    lines: vec![zero; c * SAMPLE_BLOCK * sensor.doppler_fft_size],
+                    fft: vec![zero; doppler_fft.get_inplace_scratch_len()],
+                    window: vec![zero; sensor.chirp_loops],
+                })
+            })
+            .collect();
         let range_pool = (0..workers)
             .map(|_| {
                 Mutex::new(RangeScratch {
                     lines: vec![zero; c * sensor.range_fft_size],
                     fft: vec![zero; range_fft.get_inplace_scratch_len()],
-                })
-            })
-            .collect();
-        let tile_pool = (0..workers)
-            .map(|_| {
-                Mutex::new(TileScratch {
-                    doppler: vec![zero; RANGE_TILE * c * sensor.doppler_fft_size],
-                    doppler_fft: vec![zero; doppler_fft.get_inplace_scratch_len()],
-                    azimuth: vec![zero; sensor.doppler_fft_size * sensor.azimuth_fft_size],
+                    overlap_sum: vec![zero; r_bins],
+                    arg: vec![0.0; r_bins],
+                    votes: vec![0; r_bins * t_slots],
+                    table: vec![zero; t_slots * t_slots],
+                    correction: vec![zero; t_slots * r_bins],
+                    azimuth: vec![zero; AZ_ROWS * sensor.azimuth_fft_size],
                     azimuth_fft: vec![zero; azimuth_fft.get_inplace_scratch_len()],
-                    overlap_sum: vec![zero; sensor.doppler_fft_size],
-                    votes: vec![0; sensor.doppler_fft_size * sensor.tx_slots()],
-                    hypothesis: vec![0.0; sensor.doppler_fft_size],
-                    correction: vec![Complex32::new(1.0, 0.0); sensor.doppler_fft_size * sensor.tx_slots()],
                 })
             })
             .collect();
         Ok(CascadeFrontend {
-            range_spectra: vec![zero; r_bins.div_ceil(RANGE_TILE) * RANGE_TILE * sensor.chirp_loops * c],
+            doppler_spectra: vec![zero; d_bins * sensor.samples_per_chirp.div_ceil(SAMPLE_BLOCK) * c * SAMPLE_BLOCK],
             fold: Array2::zeros((r_bins, d_bins)),
             sensor,
             params,
@@ -396,8 +471,8 @@ impl CascadeFrontend {
             ula_slot,
             pairs,
             tdma,
+            doppler_pool,
             range_pool,
-            tile_pool,
         })
     }
 
@@ -461,7 +536,7 @@ impl CascadeFrontend {
                 standard.as_slice().unwrap_or(&[])
             }
         };
-        if !self.range_stage(samples) {
+        if !self.doppler_stage(samples) {
             // Locate the first offender for the message (slow path, only on bad input).
             if let Some(((n, l, v), x)) = adc.data.indexed_iter().find(|(_, x)| !(x.re.is_finite() && x.im.is_finite()))
             {
@@ -474,219 +549,304 @@ impl CascadeFrontend {
             }
         }
         let mut fold = std::mem::take(&mut self.fold);
-        self.tile_stage(out, fold.as_slice_mut().unwrap_or(&mut []));
+        self.range_stage(out, fold.as_slice_mut().unwrap_or(&mut []));
         self.fold = fold;
         Ok(())
     }
 
-    /// Stage 1: windowed, scaled range FFT of every used channel, cropped. Returns false if a
-    /// non-finite sample was seen.
-    fn range_stage(&mut self, samples: &[Complex32]) -> bool {
-        let (n_samples, n_loops, n_channels) =
-            (self.sensor.samples_per_chirp, self.sensor.chirp_loops, self.sensor.virtual_channels());
-        let nr = self.sensor.range_fft_size;
-        let crop = self.sensor.range_crop;
-        let c_used = self.used.len();
-        let (used, window, fft, pool) = (&self.used, &self.range_window, &self.range_fft, &self.range_pool);
-        let n_tiles = crop.len.div_ceil(RANGE_TILE);
-        debug_assert_eq!(self.range_spectra.len(), n_tiles * n_loops * c_used * RANGE_TILE);
-        let spectra = SharedMut(self.range_spectra.as_mut_ptr());
-        let spectra = &spectra;
-        (0..n_loops)
+    /// Stage 1: windowed, scaled Doppler FFT of every used channel and sample. Returns false if
+    /// a non-finite sample was seen.
+    fn doppler_stage(&mut self, samples: &[Complex32]) -> bool {
+        let n_samples = self.sensor.samples_per_chirp;
+        debug_assert_eq!(
+            self.doppler_spectra.len(),
+            self.sensor.doppler_fft_size * n_samples.div_ceil(SAMPLE_BLOCK) * self.used.len() * SAMPLE_BLOCK
+        );
+        let spectra = SharedMut(self.doppler_spectra.as_mut_ptr());
+        let this = &*self;
+        let avx2 = has_avx2();
+        (0..n_samples.div_ceil(SAMPLE_BLOCK))
             .into_par_iter()
-            .map(|l| {
-                let mut guard = lock(pool);
-                let RangeScratch { lines, fft: fft_scratch } = &mut *guard;
-                let mut finite = true;
-                // Blocked transpose (N × C slab → C lines): a block of sample rows stays in L1
-                // while each line receives a run of consecutive samples.
-                const BLOCK: usize = 16;
-                for n0 in (0..n_samples).step_by(BLOCK) {
-                    let n1 = (n0 + BLOCK).min(n_samples);
-                    for (c, &v) in used.iter().enumerate() {
-                        let line = &mut lines[c * nr + n0..c * nr + n1];
-                        for (k, y) in line.iter_mut().enumerate() {
-                            let n = n0 + k;
-                            let x = samples[(n * n_loops + l) * n_channels + v];
-                            finite &= x.re.is_finite() & x.im.is_finite();
-                            *y = x * window[n];
-                        }
-                    }
+            .map(|block| {
+                let mut guard = lock(&this.doppler_pool);
+                let sc = &mut *guard;
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU supports AVX2 and FMA (checked above); `spectra` points to
+                    // `doppler_spectra`, which outlives the iterator, and each block is handled
+                    // by one task only.
+                    return unsafe { this.doppler_block_avx2(block, samples, sc, &spectra) };
                 }
-                for c in 0..c_used {
-                    lines[c * nr + n_samples..(c + 1) * nr].fill(Complex32::new(0.0, 0.0));
-                }
-                fft.process_with_scratch(lines, fft_scratch);
-                // Scatter the cropped spectra into the tile-major layout: tile t, loop l is
-                // one contiguous run of C·RANGE_TILE values.
-                for t in 0..n_tiles {
-                    let r0 = t * RANGE_TILE;
-                    let rows = (crop.len - r0).min(RANGE_TILE);
-                    let base = (t * n_loops + l) * c_used * RANGE_TILE;
-                    // SAFETY: the runs for distinct (t, l) are disjoint and lie inside the
-                    // buffer (len n_tiles·L·C·RANGE_TILE); loop l is handled by this task only,
-                    // and the buffer outlives the parallel iterator.
-                    let dst = unsafe { std::slice::from_raw_parts_mut(spectra.get().add(base), c_used * RANGE_TILE) };
-                    for c in 0..c_used {
-                        let src = &lines[c * nr + crop.start + r0..c * nr + crop.start + r0 + rows];
-                        dst[c * RANGE_TILE..c * RANGE_TILE + rows].copy_from_slice(src);
-                    }
-                }
-                finite
+                let _ = avx2;
+                // SAFETY: as above.
+                unsafe { this.doppler_block(block, samples, sc, &spectra) }
             })
             .reduce(|| true, |a, b| a & b)
     }
 
-    /// Stage 2: Doppler FFT, TDMA correction, azimuth FFT, magnitude, per range tile.
-    fn tile_stage(&self, out: &mut RdaCube, fold_slice: &mut [i16]) {
-        let (_, d_bins, a_bins) = self.geometry.cube_shape();
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
-        out.as_slice_mut()
-            .par_chunks_mut(RANGE_TILE * d_bins * a_bins)
-            .zip(fold_slice.par_chunks_mut(RANGE_TILE * d_bins))
-            .enumerate()
-            .for_each(|(tile, (out_tile, fold_tile))| {
-                let mut guard = lock(&self.tile_pool);
-                let sc = &mut *guard;
-                #[cfg(target_arch = "x86_64")]
-                if avx2 {
-                    // SAFETY: the CPU supports AVX2 and FMA (checked above).
-                    unsafe { self.tile_avx2(tile, out_tile, fold_tile, sc) };
-                    return;
-                }
-                self.tile(tile, out_tile, fold_tile, sc);
-            });
-    }
-
-    /// [`tile`](Self::tile) compiled with AVX2 + FMA: the crate is built for baseline x86-64,
-    /// and this lets the gathers, the TDMA vote and the magnitudes use wider vectors (about
-    /// 10 % less CPU per RaDelft frame). Same arithmetic up to FMA rounding.
+    /// [`doppler_block`](Self::doppler_block) compiled with AVX2 + FMA: the crate is built for
+    /// baseline x86-64, and this lets the windowing and the transposes use wider vectors.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA; `spectra` as in `doppler_block`.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn tile_avx2(&self, tile: usize, out_tile: &mut [f32], fold_tile: &mut [i16], sc: &mut TileScratch) {
-        self.tile(tile, out_tile, fold_tile, sc)
+    unsafe fn doppler_block_avx2(
+        &self,
+        block: usize,
+        samples: &[Complex32],
+        sc: &mut DopplerScratch,
+        spectra: &SharedMut<Complex32>,
+    ) -> bool {
+        self.doppler_block(block, samples, sc, spectra)
     }
 
-    /// Stage 2 for one range tile: Doppler FFT, TDMA, azimuth FFT, magnitude.
+    /// Stage 1 for samples `block·8 .. block·8 + 8`: returns false if a non-finite sample was
+    /// seen.
+    ///
+    /// # Safety
+    /// `spectra` points to `doppler_spectra` (length D·C·N), which outlives the call; only the
+    /// runs of this block's samples are written, and no other task handles this block.
     #[inline(always)]
-    fn tile(&self, tile: usize, out_tile: &mut [f32], fold_tile: &mut [i16], sc: &mut TileScratch) {
-        let this = self;
+    unsafe fn doppler_block(
+        &self,
+        block: usize,
+        samples: &[Complex32],
+        sc: &mut DopplerScratch,
+        spectra: &SharedMut<Complex32>,
+    ) -> bool {
+        let (n_samples, n_loops, n_channels) =
+            (self.sensor.samples_per_chirp, self.sensor.chirp_loops, self.sensor.virtual_channels());
+        let nd = self.sensor.doppler_fft_size;
+        let c_used = self.used.len();
+        let n0 = block * SAMPLE_BLOCK;
+        let n1 = (n0 + SAMPLE_BLOCK).min(n_samples);
+        let DopplerScratch { lines, fft, window } = sc;
+        let runs = n1 - n0;
+        let mut finite = true;
+        for n in n0..n1 {
+            let k = n - n0;
+            let slab = &samples[n * n_loops * n_channels..(n + 1) * n_loops * n_channels];
+            let wr = self.range_window[n];
+            for (w, &wd) in window.iter_mut().zip(&self.doppler_window) {
+                *w = wd * wr;
+            }
+            // Blocked transpose (L × V slab → C lines): 8 loop rows stay in L1 while each line
+            // receives a cache line of consecutive loops.
+            const LB: usize = 8;
+            for l0 in (0..n_loops).step_by(LB) {
+                let l1 = (l0 + LB).min(n_loops);
+                for (c, &v) in self.used.iter().enumerate() {
+                    let line = (c * SAMPLE_BLOCK + k) * nd;
+                    for (j, y) in lines[line + l0..line + l1].iter_mut().enumerate() {
+                        let x = slab[(l0 + j) * n_channels + v];
+                        finite &= x.re.is_finite() & x.im.is_finite();
+                        *y = x * window[l0 + j];
+                    }
+                }
+            }
+            if n_loops < nd {
+                for c in 0..c_used {
+                    let line = (c * SAMPLE_BLOCK + k) * nd;
+                    lines[line + n_loops..line + nd].fill(Complex32::new(0.0, 0.0));
+                }
+            }
+        }
+        // Lines are [c][k][l]: each channel's `runs` lines are contiguous.
+        for c in 0..c_used {
+            let first = c * SAMPLE_BLOCK * nd;
+            self.doppler_fft.process_with_scratch(&mut lines[first..first + runs * nd], fft);
+        }
+        // Transpose [c][k][d] → [d][block][c][k]: per Doppler bin one contiguous run of C·8
+        // values, a few bins at a time so that the lines' cache lines are reused from L1.
+        let n_blocks = n_samples.div_ceil(SAMPLE_BLOCK);
+        const DB: usize = 8;
+        for d0 in (0..nd).step_by(DB) {
+            for d in d0..(d0 + DB).min(nd) {
+                let base = (d * n_blocks + block) * c_used * SAMPLE_BLOCK;
+                // SAFETY: base + C·8 ≤ D·B·C·8, and the runs of distinct (d, block) are
+                // disjoint (caller's contract: one task per block).
+                let dst = unsafe { std::slice::from_raw_parts_mut(spectra.get().add(base), c_used * SAMPLE_BLOCK) };
+                for (c, run) in dst.chunks_exact_mut(SAMPLE_BLOCK).enumerate() {
+                    let first = c * SAMPLE_BLOCK * nd + d;
+                    for (k, y) in run[..runs].iter_mut().enumerate() {
+                        *y = lines[first + k * nd];
+                    }
+                }
+            }
+        }
+        finite
+    }
+
+    /// Stage 2: range FFT, TDMA correction, azimuth FFT, magnitude, per Doppler bin.
+    fn range_stage(&self, out: &mut RdaCube, fold: &mut [i16]) {
+        let (r_bins, d_bins, a_bins) = self.geometry.cube_shape();
+        debug_assert_eq!(out.as_slice().len(), r_bins * d_bins * a_bins);
+        debug_assert_eq!(fold.len(), r_bins * d_bins);
+        let out = SharedMut(out.as_slice_mut().as_mut_ptr());
+        let fold = SharedMut(fold.as_mut_ptr());
+        let avx2 = has_avx2();
+        (0..d_bins).into_par_iter().for_each(|b0| {
+            let mut guard = lock(&self.range_pool);
+            let sc = &mut *guard;
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU supports AVX2 and FMA (checked above); `out` and `fold` point
+                // to buffers of the geometry's shape that outlive the iterator, and each
+                // Doppler bin is handled by one task only.
+                unsafe { self.range_bin_avx2(b0, sc, &out, &fold) };
+                return;
+            }
+            let _ = avx2;
+            // SAFETY: as above.
+            unsafe { self.range_bin::<false>(b0, sc, &out, &fold) };
+        });
+    }
+
+    /// [`range_bin`](Self::range_bin) compiled with AVX2 + FMA, with the intrinsic magnitude
+    /// kernel (about 10 % less CPU per RaDelft frame than baseline x86-64; same arithmetic up to
+    /// FMA rounding and the magnitude's last bits).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA; `out` and `fold` as in `range_bin`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn range_bin_avx2(&self, b0: usize, sc: &mut RangeScratch, out: &SharedMut<f32>, fold: &SharedMut<i16>) {
+        self.range_bin::<true>(b0, sc, out, fold)
+    }
+
+    /// Stage 2 for shifted Doppler bin `b0`: range FFT, TDMA, azimuth FFT, magnitude. `AVX2`
+    /// selects the intrinsic magnitude kernel (only `range_bin_avx2` sets it).
+    ///
+    /// # Safety
+    /// `out` points to the (R, D, A) cube and `fold` to the (R, D) fold, both outliving the
+    /// call; only the cells of Doppler bin `b0` are written, and no other task handles `b0`.
+    #[inline(always)]
+    unsafe fn range_bin<const AVX2: bool>(
+        &self,
+        b0: usize,
+        sc: &mut RangeScratch,
+        out: &SharedMut<f32>,
+        fold: &SharedMut<i16>,
+    ) {
         let s = &self.sensor;
         let (r_bins, d_bins, a_bins) = self.geometry.cube_shape();
-        let (n_loops, nd, na) = (s.chirp_loops, s.doppler_fft_size, s.azimuth_fft_size);
+        let (n_samples, nr, na) = (s.samples_per_chirp, s.range_fft_size, s.azimuth_fft_size);
+        let (r_start, a_start) = (s.range_crop.start, s.azimuth_crop.start);
         let t_slots = s.tx_slots();
         let c_used = self.used.len();
         let tdma_on = self.params.tdma_correction;
-        let spectra = &self.range_spectra;
-        let r0 = tile * RANGE_TILE;
-        let rows = (r_bins - r0).min(RANGE_TILE);
-        // Gather [r][c][loop] with the scaled Doppler window, zero padded to nd.
-        let block = &spectra[tile * n_loops * c_used * RANGE_TILE..(tile + 1) * n_loops * c_used * RANGE_TILE];
-        for l in 0..n_loops {
-            let w = this.doppler_window[l];
-            for c in 0..c_used {
-                let src = &block[(l * c_used + c) * RANGE_TILE..(l * c_used + c) * RANGE_TILE + rows];
-                for (ri, &x) in src.iter().enumerate() {
-                    sc.doppler[(ri * c_used + c) * nd + l] = x * w;
-                }
-            }
-        }
-        let lines = &mut sc.doppler[..rows * c_used * nd];
-        if n_loops < nd {
-            for line in lines.chunks_exact_mut(nd) {
-                line[n_loops..].fill(Complex32::new(0.0, 0.0));
-            }
-        }
-        this.doppler_fft.process_with_scratch(lines, &mut sc.doppler_fft);
+        let RangeScratch { lines, fft, overlap_sum, arg, votes, table, correction, azimuth, azimuth_fft } = sc;
 
-        for ri in 0..rows {
-            let rd = &sc.doppler[ri * c_used * nd..(ri + 1) * c_used * nd];
-            let fold_row = &mut fold_tile[ri * d_bins..(ri + 1) * d_bins];
-            if tdma_on {
-                this.tdma_row(rd, &mut sc.overlap_sum, &mut sc.votes, &mut sc.hypothesis, &mut sc.correction, fold_row);
-            } else {
-                for (b0, f) in fold_row.iter_mut().enumerate() {
-                    *f = (b0 + 1) as i16;
+        // Range FFTs of the bin's C lines, zero padded to N_r.
+        let n_blocks = n_samples.div_ceil(SAMPLE_BLOCK);
+        let run = c_used * SAMPLE_BLOCK;
+        let block = &self.doppler_spectra[b0 * n_blocks * run..(b0 + 1) * n_blocks * run];
+        let lines = &mut lines[..c_used * nr];
+        for (c, line) in lines.chunks_exact_mut(nr).enumerate() {
+            for (nb, dst) in line[..n_samples].chunks_mut(SAMPLE_BLOCK).enumerate() {
+                let src = &block[nb * run + c * SAMPLE_BLOCK..nb * run + c * SAMPLE_BLOCK + dst.len()];
+                dst.copy_from_slice(src);
+            }
+            line[n_samples..].fill(Complex32::new(0.0, 0.0));
+        }
+        self.range_fft.process_with_scratch(lines, fft);
+        let row = |c: usize| c * nr + r_start..c * nr + r_start + r_bins;
+
+        // TDMA: majority vote per range row, then the chosen correction per (slot, row).
+        let fold_at = |r: usize| {
+            // SAFETY: r < R, so r·D + b0 is inside the (R, D) fold; cell (r, b0) belongs to
+            // this task (caller's contract).
+            unsafe { &mut *fold.get().add(r * d_bins + b0) }
+        };
+        if tdma_on {
+            let (overlap_sum, arg, votes) =
+                (&mut overlap_sum[..r_bins], &mut arg[..r_bins], &mut votes[..r_bins * t_slots]);
+            overlap_sum.fill(Complex32::new(0.0, 0.0));
+            votes.fill(0);
+            for &(a, b) in &self.pairs {
+                for ((acc, x), y) in overlap_sum.iter_mut().zip(&lines[row(a)]).zip(&lines[row(b)]) {
+                    *acc += x * y.conj();
+                }
+                self.tdma.vote(b0, overlap_sum, votes, arg);
+            }
+            for h in 0..t_slots {
+                let step = self.tdma.phase_step(b0, h);
+                let (sin, cos) = (-step).sin_cos();
+                let rot = num_complex::Complex64::new(cos, sin);
+                let mut acc = num_complex::Complex64::new(1.0, 0.0);
+                for slot in 0..t_slots {
+                    table[h * t_slots + slot] = Complex32::new(acc.re as f32, acc.im as f32);
+                    acc *= rot;
                 }
             }
-            // Corrected, windowed ULA lines [d][e].
-            let e_count = this.ula.len();
-            for (e, (&c, &slot)) in this.ula.iter().zip(&this.ula_slot).enumerate() {
-                let line = &rd[c * nd..(c + 1) * nd];
-                let w = this.azimuth_window[e];
-                if tdma_on {
-                    for (b0, &x) in line.iter().enumerate() {
-                        sc.azimuth[b0 * na + e] = x * (sc.correction[b0 * t_slots + slot] * w);
+            for r in 0..r_bins {
+                let v = &votes[r * t_slots..(r + 1) * t_slots];
+                // Most votes; the first (smallest h) on ties, as MATLAB's `mode`.
+                let mut best = 0;
+                for h in 1..t_slots {
+                    if v[h] > v[best] {
+                        best = h;
                     }
-                } else {
-                    for (b0, &x) in line.iter().enumerate() {
-                        sc.azimuth[b0 * na + e] = x * w;
-                    }
+                }
+                *fold_at(r) = self.tdma.unfolded_index(b0, best) as i16;
+                for slot in 0..t_slots {
+                    correction[slot * r_bins + r] = table[best * t_slots + slot];
+                }
+            }
+        } else {
+            for r in 0..r_bins {
+                *fold_at(r) = (b0 + 1) as i16;
+            }
+        }
+
+        // Correct and window the ULA lines in place, along range (contiguous, so it
+        // vectorises; the overlap-pair test above has already read the raw data).
+        for (e, (&c, &slot)) in self.ula.iter().zip(&self.ula_slot).enumerate() {
+            let w = self.azimuth_window[e];
+            let line = &mut lines[row(c)];
+            if tdma_on {
+                for (x, &k) in line.iter_mut().zip(&correction[slot * r_bins..(slot + 1) * r_bins]) {
+                    *x = *x * k * w;
+                }
+            } else {
+                for x in line.iter_mut() {
+                    *x *= w;
+                }
+            }
+        }
+
+        // Azimuth FFTs, a batch of range rows at a time: transpose into [row][element] (each
+        // element's read is one cache line), zero pad, FFT, |·| of the crop into the cube.
+        let e_count = self.ula.len();
+        for r0 in (0..r_bins).step_by(AZ_ROWS) {
+            let rows = (r_bins - r0).min(AZ_ROWS);
+            let az = &mut azimuth[..rows * na];
+            for (e, &c) in self.ula.iter().enumerate() {
+                let start = c * nr + r_start + r0;
+                for (k, &x) in lines[start..start + rows].iter().enumerate() {
+                    az[k * na + e] = x;
                 }
             }
             if e_count < na {
-                for line in sc.azimuth.chunks_exact_mut(na) {
+                for line in az.chunks_exact_mut(na) {
                     line[e_count..].fill(Complex32::new(0.0, 0.0));
                 }
             }
-            this.azimuth_fft.process_with_scratch(&mut sc.azimuth, &mut sc.azimuth_fft);
-            let out_row = &mut out_tile[ri * d_bins * a_bins..(ri + 1) * d_bins * a_bins];
-            for b0 in 0..d_bins {
-                let spectrum = &sc.azimuth[b0 * na..(b0 + 1) * na];
-                let dst = &mut out_row[b0 * a_bins..(b0 + 1) * a_bins];
-                // sqrt(re² + im²), not `norm()` (libm hypot is several times slower; the
-                // magnitudes are far from f32 overflow).
-                let start = this.sensor.azimuth_crop.start;
-                for (o, x) in dst.iter_mut().zip(&spectrum[start..start + a_bins]) {
-                    *o = (x.re * x.re + x.im * x.im).sqrt();
+            self.azimuth_fft.process_with_scratch(az, azimuth_fft);
+            for (k, spectrum) in az.chunks_exact(na).enumerate() {
+                let src = &spectrum[a_start..a_start + a_bins];
+                // SAFETY: ((r0 + k)·D + b0)·A + A ≤ R·D·A, and the cells of (r, b0) belong to
+                // this task (caller's contract).
+                let dst =
+                    unsafe { std::slice::from_raw_parts_mut(out.get().add(((r0 + k) * d_bins + b0) * a_bins), a_bins) };
+                #[cfg(target_arch = "x86_64")]
+                if AVX2 {
+                    // SAFETY: AVX2 is only set by `range_bin_avx2`, which requires the feature.
+                    unsafe { magnitudes_avx2(dst, src) };
+                    continue;
                 }
-            }
-        }
-    }
-
-    /// TDMA hypothesis test and correction factors for one range row.
-    ///
-    /// `rd` is [c][Doppler FFT output]; writes `correction[b0][slot] = e^{−j·slot·Δφ(b0, h*)}`
-    /// and the devkit Doppler fold per shifted bin.
-    #[inline(always)]
-    fn tdma_row(
-        &self,
-        rd: &[Complex32],
-        overlap_sum: &mut [Complex32],
-        votes: &mut [u16],
-        hypothesis: &mut [f32],
-        correction: &mut [Complex32],
-        fold_row: &mut [i16],
-    ) {
-        let nd = self.sensor.doppler_fft_size;
-        let t_slots = self.sensor.tx_slots();
-        overlap_sum.fill(Complex32::new(0.0, 0.0));
-        votes.fill(0);
-        for &(a, b) in &self.pairs {
-            let (la, lb) = (&rd[a * nd..(a + 1) * nd], &rd[b * nd..(b + 1) * nd]);
-            for ((acc, x), y) in overlap_sum.iter_mut().zip(la).zip(lb) {
-                *acc += x * y.conj();
-            }
-            self.tdma.vote(overlap_sum, votes, hypothesis);
-        }
-        for b0 in 0..nd {
-            let v = &votes[b0 * t_slots..(b0 + 1) * t_slots];
-            // Most votes; the first (smallest h) on ties, as MATLAB's `mode`.
-            let mut best = 0;
-            for h in 1..t_slots {
-                if v[h] > v[best] {
-                    best = h;
-                }
-            }
-            fold_row[b0] = self.tdma.unfolded_index(b0, best) as i16;
-            let step = self.tdma.phase_step(b0, best);
-            let (sin, cos) = (-step).sin_cos();
-            let rot = num_complex::Complex64::new(cos, sin);
-            let mut acc = num_complex::Complex64::new(1.0, 0.0);
-            for slot in 0..t_slots {
-                correction[b0 * t_slots + slot] = Complex32::new(acc.re as f32, acc.im as f32);
-                acc *= rot;
+                magnitudes(dst, src);
             }
         }
     }
