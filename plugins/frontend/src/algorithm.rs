@@ -230,6 +230,10 @@ fn magnitudes(dst: &mut [f32], src: &[Complex32]) {
 /// would dominate the kernel). A vector holding p = 0 or a subnormal p, where rsqrt overflows,
 /// is redone with the exact square root.
 ///
+/// The output goes out with non-temporal stores from the first 32-byte boundary of `dst` on
+/// (the cube is written once and is far larger than the caches, so this saves reading each
+/// line in before overwriting it); the caller must `_mm_sfence` before other threads read it.
+///
 /// # Safety
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
@@ -237,12 +241,15 @@ fn magnitudes(dst: &mut [f32], src: &[Complex32]) {
 unsafe fn magnitudes_avx2(dst: &mut [f32], src: &[Complex32]) {
     use std::arch::x86_64::*;
     let n = dst.len().min(src.len());
-    let full = n / 8 * 8;
+    // Elements before the first 32-byte boundary (f32 pointers are 4-aligned).
+    let head = ((32 - dst.as_ptr() as usize % 32) % 32 / 4).min(n);
+    magnitudes(&mut dst[..head], &src[..head]);
+    let full = head + (n - head) / 8 * 8;
     let (half, three_halves, smallest) = (_mm256_set1_ps(0.5), _mm256_set1_ps(1.5), _mm256_set1_ps(f32::MIN_POSITIVE));
-    let mut k = 0;
+    let mut k = head;
     while k < full {
         // SAFETY: k + 8 ≤ n, so the 16 floats read from src (Complex32 is two f32, repr(C))
-        // and the 8 written to dst are in bounds.
+        // and the 8 written to dst are in bounds; dst + k is 32-byte aligned.
         let p = src.as_ptr().add(k) as *const f32;
         let (a, b) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
         // hadd of the squares gives the powers in complex order 0 1 4 5 | 2 3 6 7.
@@ -255,7 +262,7 @@ unsafe fn magnitudes_avx2(dst: &mut [f32], src: &[Complex32]) {
         if _mm256_movemask_ps(_mm256_cmp_ps(power, smallest, _CMP_LT_OQ)) != 0 {
             m = _mm256_sqrt_ps(power);
         }
-        _mm256_storeu_ps(dst.as_mut_ptr().add(k), m);
+        _mm256_stream_ps(dst.as_mut_ptr().add(k), m);
         k += 8;
     }
     magnitudes(&mut dst[full..n], &src[full..n]);
@@ -848,6 +855,12 @@ impl CascadeFrontend {
                 }
                 magnitudes(dst, src);
             }
+        }
+        // Order the non-temporal stores of `magnitudes_avx2` before the task ends.
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: SSE is part of x86-64.
+            unsafe { std::arch::x86_64::_mm_sfence() };
         }
     }
 }
