@@ -225,10 +225,8 @@ fn magnitudes(dst: &mut [f32], src: &[Complex32]) {
     }
 }
 
-/// [`magnitudes`] with AVX2: 8 values per step as p·rsqrt(p) with one Newton step (relative
-/// error ≈ 2e-7, against 6e-8 for the correctly rounded sqrt; the square root instruction
-/// would dominate the kernel). A vector holding p = 0 or a subnormal p, where rsqrt overflows,
-/// is redone with the exact square root.
+/// [`magnitudes`] with AVX2, 8 values per step (the correctly rounded square root, so the
+/// result is bit-identical to the scalar loop whatever the alignment).
 ///
 /// The output goes out with non-temporal stores from the first 32-byte boundary of `dst` on
 /// (the cube is written once and is far larger than the caches, so this saves reading each
@@ -245,7 +243,6 @@ unsafe fn magnitudes_avx2(dst: &mut [f32], src: &[Complex32]) {
     let head = ((32 - dst.as_ptr() as usize % 32) % 32 / 4).min(n);
     magnitudes(&mut dst[..head], &src[..head]);
     let full = head + (n - head) / 8 * 8;
-    let (half, three_halves, smallest) = (_mm256_set1_ps(0.5), _mm256_set1_ps(1.5), _mm256_set1_ps(f32::MIN_POSITIVE));
     let mut k = head;
     while k < full {
         // SAFETY: k + 8 ≤ n, so the 16 floats read from src (Complex32 is two f32, repr(C))
@@ -255,14 +252,7 @@ unsafe fn magnitudes_avx2(dst: &mut [f32], src: &[Complex32]) {
         // hadd of the squares gives the powers in complex order 0 1 4 5 | 2 3 6 7.
         let h = _mm256_hadd_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b));
         let power = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(h), 0b11_01_10_00));
-        let y = _mm256_rsqrt_ps(power);
-        // Newton: y ← y·(1.5 − 0.5·p·y²)
-        let y = _mm256_mul_ps(y, _mm256_fnmadd_ps(_mm256_mul_ps(half, power), _mm256_mul_ps(y, y), three_halves));
-        let mut m = _mm256_mul_ps(power, y);
-        if _mm256_movemask_ps(_mm256_cmp_ps(power, smallest, _CMP_LT_OQ)) != 0 {
-            m = _mm256_sqrt_ps(power);
-        }
-        _mm256_stream_ps(dst.as_mut_ptr().add(k), m);
+        _mm256_stream_ps(dst.as_mut_ptr().add(k), _mm256_sqrt_ps(power));
         k += 8;
     }
     magnitudes(&mut dst[full..n], &src[full..n]);
@@ -711,8 +701,7 @@ impl CascadeFrontend {
     }
 
     /// [`range_bin`](Self::range_bin) compiled with AVX2 + FMA, with the intrinsic magnitude
-    /// kernel (about 10 % less CPU per RaDelft frame than baseline x86-64; same arithmetic up to
-    /// FMA rounding and the magnitude's last bits).
+    /// kernel and its non-temporal stores (same arithmetic up to FMA rounding).
     ///
     /// # Safety
     /// The CPU must support AVX2 and FMA; `out` and `fold` as in `range_bin`.
