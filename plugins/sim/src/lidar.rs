@@ -159,11 +159,22 @@ pub struct EgoBody {
 }
 
 impl EgoBody {
-    /// A 4.7 m car body (roof at 1.45 m) plus the radar mount bracket: a plate 0.55 m from a
-    /// LiDAR at `lidar_position`, spanning vehicle azimuths −63°…−37° and rising to 5 cm below
-    /// the LiDAR, so that beams below ≈ −5° in that sector end on it.
+    /// A 4.7 m × 1.84 m car body shaped like the scene's cars ([`car_parts`]): a lower body
+    /// (bonnet and boot) up to 0.95 m from bumper to bumper and a 2.6 m cabin with its roof at
+    /// 1.45 m, plus the radar mount bracket: a plate 0.55 m from a LiDAR at `lidar_position`,
+    /// spanning vehicle azimuths −63°…−37° and rising to 5 cm below the LiDAR, so that beams
+    /// below ≈ −5° in that sector end on it. (The bonnet is lower than the roof, as on a real
+    /// car: a body that is roof-high to the bumper would hide the road up to ≈ 11 m ahead.)
+    ///
+    /// [`car_parts`]: crate::scene::presets::car_parts
     pub fn rig(lidar_position: &Vector3<f64>) -> EgoBody {
-        let body = Shape::Box { centre: [1.4, 0.0, 0.85], half: [2.35, 0.92, 0.6], yaw: 0.0 };
+        let (length, width, centre_x) = (4.7, 1.84, 1.4);
+        let lower = Shape::Box { centre: [centre_x, 0.0, 0.6], half: [0.5 * length, 0.5 * width, 0.35], yaw: 0.0 };
+        let cabin = Shape::Box {
+            centre: [centre_x - 0.08 * length, 0.0, 1.2],
+            half: [0.5 * 0.55 * length, 0.5 * (width - 0.15), 0.25],
+            yaw: 0.0,
+        };
         let dir = (-50.0f64).to_radians();
         let dist = 0.55;
         let half_w = dist * 13.0f64.to_radians().tan();
@@ -180,7 +191,7 @@ impl EgoBody {
             z0: 1.4,
             z1: lidar_position.z - 0.08,
         };
-        EgoBody { shapes: vec![body, bracket, pedestal] }
+        EgoBody { shapes: vec![lower, cabin, bracket, pedestal] }
     }
 }
 
