@@ -18,9 +18,9 @@
 //! preset was at 11 %. The remaining misses have not been analysed yet. Run with
 //! `cargo test --test labels_on_sim -- --ignored --nocapture`.
 
-use radar_ogm::labels::{LabelParams, Labeler};
+use radar_ogm::labels::{FieldOfView, LabelParams, Labeler};
 use radar_ogm::{FrameSource, PointCloud, ValidMask};
-use radar_ogm_sim::realism::first_return_from_truth;
+use radar_ogm_sim::realism::first_return_from_truth_where;
 use radar_ogm_sim::scene::presets::Preset;
 use radar_ogm_sim::{SimConfig, SimSource};
 
@@ -47,6 +47,11 @@ fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
     if std::env::var("RADAR_OGM_SIM_SEQUENTIAL").is_ok() {
         params.patchwork_mode = radar_ogm::patchwork::PatchworkMode::Sequential;
     }
+    // The truth rule gets the pipeline's own crop (field of view, ego box), so that the two
+    // differ only in what ground segmentation and the plane fit decide.
+    let fov = FieldOfView::new(&g, &params.fov);
+    let ego_box = params.ego_box.clone();
+    let keep = |q: &[f32; 3]| fov.contains(q) && !ego_box.contains(q);
     let mut labeler = Labeler::new(params, g.clone()).unwrap();
     labeler.set_radar_from_lidar(radar_from_lidar);
     let mask = ValidMask::from_geometry(&g);
@@ -55,7 +60,7 @@ fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
     let r = g.range_bins();
     for k in 0..frames {
         let Some((points, point_truth)) = sim.lidar_at(k) else { panic!("LiDAR disabled") };
-        first_return_from_truth(points, point_truth, &radar_from_lidar, &g, &mut truth);
+        first_return_from_truth_where(points, point_truth, &radar_from_lidar, &g, keep, &mut truth);
         let cloud = PointCloud::new(points.to_vec()).unwrap();
         let ours = labeler.label_sweep(&cloud).unwrap().first_return;
         for (a, &t) in truth.iter().enumerate() {
@@ -76,7 +81,12 @@ fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
 #[test]
 #[ignore = "misses 98 % on suburban-trees (97.6 %) and urban-canyon (97.9 %); see module docs"]
 fn labels_match_simulator_truth_on_every_preset() {
-    let frames = std::env::var("RADAR_OGM_SIM_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
+    // A whole scene: the simulator's default sequence length unless overridden.
+    let frames = std::env::var("RADAR_OGM_SIM_FRAMES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| SimConfig::default().frames);
+    let started = std::time::Instant::now();
     let geometry = std::env::var("RADAR_OGM_SIM_GEOMETRY").unwrap_or_else(|_| "compact".into());
     let mut failures = Vec::new();
     for preset in Preset::ALL {
@@ -95,5 +105,6 @@ fn labels_match_simulator_truth_on_every_preset() {
             failures.push(format!("{}: {:.2} %", preset.name(), 100.0 * agreement));
         }
     }
+    println!("{} presets in {:.1} s", Preset::ALL.len(), started.elapsed().as_secs_f64());
     assert!(failures.is_empty(), "below {} %: {failures:?}", 100.0 * MIN_AGREEMENT);
 }

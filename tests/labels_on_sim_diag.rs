@@ -3,11 +3,10 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::Point3;
 use radar_ogm::labels::{spatial, FieldOfView, LabelParams, Labeler};
 use radar_ogm::{FrameSource, PointCloud, ValidMask};
 use radar_ogm_sim::lidar::HitKind;
-use radar_ogm_sim::realism::first_return_from_truth;
+use radar_ogm_sim::realism::first_return_from_truth_where;
 use radar_ogm_sim::scene::presets::Preset;
 use radar_ogm_sim::scene::ObjectClass;
 use radar_ogm_sim::{SimConfig, SimSource};
@@ -45,7 +44,7 @@ fn diagnose() {
         let (mut cols, mut bad) = (0usize, 0usize);
         for k in 0..frames {
             let (points, pt) = sim.lidar_at(k).unwrap();
-            first_return_from_truth(points, pt, &rfl, &g, &mut truth);
+            first_return_from_truth_where(points, pt, &rfl, &g, |q| fov.contains(q) && !ego.contains(q), &mut truth);
             let cloud = PointCloud::new(points.to_vec()).unwrap();
             let lab = labeler.label_sweep(&cloud).unwrap();
             let ours = lab.first_return.bins().to_vec();
@@ -80,12 +79,11 @@ fn diagnose() {
                     let h_plane = plane.height_of(&q);
                     let ours = !gm[i] && !cropped && h_plane >= band.min_m && h_plane <= band.max_m;
                     let t = &pt[i];
-                    let qq = rfl * Point3::new(points[i][0] as f64, points[i][1] as f64, points[i][2] as f64);
                     let tru = t.kind == HitKind::Object
                         && t.class != Some(ObjectClass::Kerb)
                         && t.height_above_road_m >= 0.1
                         && t.height_above_road_m <= 2.5
-                        && qq.x > 0.0;
+                        && !cropped;
                     P { bin: g.nearest_bin_of_point(q[0] as f64, q[1] as f64, q[2] as f64), ours, tru, cropped, h_plane }
                 })
                 .collect();

@@ -30,12 +30,28 @@ use crate::source::SimSource;
 pub const LABEL_HEIGHT_M: (f32, f32) = (0.1, 2.5);
 
 /// First return per azimuth column (range bin, or R = no-hit) from one LiDAR sweep and its
-/// truth. `lidar_to_radar` maps LiDAR-frame points into the radar frame.
+/// truth. `lidar_to_radar` maps LiDAR-frame points into the radar frame; points behind the
+/// radar (x ≤ 0) are dropped.
 pub fn first_return_from_truth(
     points: &[[f32; 4]],
     truth: &[PointTruth],
     lidar_to_radar: &Isometry3<f64>,
     geometry: &PolarGeometry,
+    out: &mut Vec<usize>,
+) {
+    first_return_from_truth_where(points, truth, lidar_to_radar, geometry, |q| q[0] > 0.0, out);
+}
+
+/// [`first_return_from_truth`] with the label pipeline's own spatial crop: only points whose
+/// radar-frame position (x, y, z, m, rounded to `f32` as the pipeline stores it) passes `keep`
+/// count. Pass the pipeline's field-of-view and ego-box test here so that the truth and the
+/// pipeline differ only in ground segmentation and the plane fit.
+pub fn first_return_from_truth_where(
+    points: &[[f32; 4]],
+    truth: &[PointTruth],
+    lidar_to_radar: &Isometry3<f64>,
+    geometry: &PolarGeometry,
+    keep: impl Fn(&[f32; 3]) -> bool,
     out: &mut Vec<usize>,
 ) {
     let r = geometry.range_bins();
@@ -50,10 +66,11 @@ pub fn first_return_from_truth(
             continue;
         }
         let q = lidar_to_radar * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-        if q.x <= 0.0 {
+        let q = [q.x as f32, q.y as f32, q.z as f32];
+        if !keep(&q) {
             continue;
         }
-        if let Some((rb, ab)) = geometry.nearest_bin_of_point(q.x, q.y, q.z) {
+        if let Some((rb, ab)) = geometry.nearest_bin_of_point(q[0] as f64, q[1] as f64, q[2] as f64) {
             if rb < out[ab] {
                 out[ab] = rb;
             }

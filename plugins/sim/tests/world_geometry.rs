@@ -173,7 +173,14 @@ fn ground_points_lie_on_the_road_surface() {
             }
             HitKind::Object => {
                 objects += 1;
-                assert!((t.height_above_road_m as f64 - (w.z - h)).abs() < 1e-3);
+                // The point is stored in f32 (≈ 1 µm off the true hit); where that crosses the
+                // end of a speed hump (a step in the height field) the surface height under it
+                // jumps, so the step is allowed for there.
+                let step = [(1e-5, 0.0), (-1e-5, 0.0), (0.0, 1e-5), (0.0, -1e-5)]
+                    .iter()
+                    .map(|&(dx, dy)| (scene.terrain.height(w.x + dx, w.y + dy) - h).abs())
+                    .fold(0.0, f64::max);
+                assert!((t.height_above_road_m as f64 - (w.z - h)).abs() < 1e-3 + step);
                 assert!(t.class.is_some() && (t.object_id as usize) < scene.objects.len());
             }
             HitKind::EgoBody => {}
