@@ -18,13 +18,19 @@
 //! preset was at 11 %. The remaining misses have not been analysed yet. Run with
 //! `cargo test --test labels_on_sim -- --ignored --nocapture`.
 
-use radar_ogm::labels::{FieldOfView, LabelParams, Labeler};
-use radar_ogm::{FrameSource, PointCloud, ValidMask};
-use radar_ogm_sim::realism::first_return_from_truth_where;
+use std::collections::BTreeMap;
+
+use radar_ogm::labels::{spatial, EgoBox, FieldOfView, LabelParams, Labeler};
+use radar_ogm::{FrameSource, PointCloud, PolarGeometry, ValidMask};
+use radar_ogm_sim::lidar::{HitKind, PointTruth};
+use radar_ogm_sim::realism::{first_return_from_truth_where, LABEL_HEIGHT_M};
 use radar_ogm_sim::scene::presets::Preset;
+use radar_ogm_sim::scene::ObjectClass;
 use radar_ogm_sim::{SimConfig, SimSource};
 
 const MIN_AGREEMENT: f64 = 0.98;
+/// Frames per preset of the quick check that runs by default.
+const QUICK_FRAMES: usize = 6;
 
 struct SceneScore {
     columns: usize,
@@ -33,36 +39,69 @@ struct SceneScore {
     our_hits: usize,
 }
 
-fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
-    let config = SimConfig { preset, seed: 11, frames, geometry: geometry.into(), ..Default::default() };
-    let lidar_height = config.lidar_mount.position_m[2];
-    let mut sim = SimSource::new(config).unwrap_or_else(|e| panic!("{preset:?}: {e}"));
-    let g = sim.geometry().clone();
-    let radar_from_lidar = sim.radar_extrinsic().inverse() * sim.lidar_extrinsic();
-    let mut params = LabelParams::default();
-    params.patchwork.sensor_height = lidar_height;
-    // The simulated radar sits on the front bumper: the body is behind it (radar x < 0), not
-    // in RaDelft's x < 1 m box, which would drop real obstacles right in front of the bumper.
-    params.ego_box = radar_ogm::labels::EgoBox { min_m: [-6.0, -1.1, -3.0], max_m: [0.05, 1.1, 3.0] };
-    if std::env::var("RADAR_OGM_SIM_SEQUENTIAL").is_ok() {
-        params.patchwork_mode = radar_ogm::patchwork::PatchworkMode::Sequential;
+/// One preset's simulator and a labeller set up as the pipeline is used on it.
+struct Setup {
+    sim: SimSource,
+    geometry: PolarGeometry,
+    radar_from_lidar: nalgebra::Isometry3<f64>,
+    fov: FieldOfView,
+    ego_box: EgoBox,
+    labeler: Labeler,
+}
+
+impl Setup {
+    fn new(preset: Preset, frames: usize, geometry: &str) -> Setup {
+        let config = SimConfig { preset, seed: 11, frames, geometry: geometry.into(), ..Default::default() };
+        let lidar_height = config.lidar_mount.position_m[2];
+        let sim = SimSource::new(config).unwrap_or_else(|e| panic!("{preset:?}: {e}"));
+        let g = sim.geometry().clone();
+        let radar_from_lidar = sim.radar_extrinsic().inverse() * sim.lidar_extrinsic();
+        let mut params = LabelParams::default();
+        params.patchwork.sensor_height = lidar_height;
+        // The simulated radar sits on the front bumper: the body is behind it (radar x < 0), not
+        // in RaDelft's x < 1 m box, which would drop real obstacles right in front of the bumper.
+        params.ego_box = EgoBox { min_m: [-6.0, -1.1, -3.0], max_m: [0.05, 1.1, 3.0] };
+        if std::env::var("RADAR_OGM_SIM_SEQUENTIAL").is_ok() {
+            params.patchwork_mode = radar_ogm::patchwork::PatchworkMode::Sequential;
+        }
+        let fov = FieldOfView::new(&g, &params.fov);
+        let ego_box = params.ego_box.clone();
+        let mut labeler = Labeler::new(params, g.clone()).unwrap();
+        labeler.set_radar_from_lidar(radar_from_lidar);
+        Setup { sim, geometry: g, radar_from_lidar, fov, ego_box, labeler }
     }
-    // The truth rule gets the pipeline's own crop (field of view, ego box), so that the two
-    // differ only in what ground segmentation and the plane fit decide.
-    let fov = FieldOfView::new(&g, &params.fov);
-    let ego_box = params.ego_box.clone();
-    let keep = |q: &[f32; 3]| fov.contains(q) && !ego_box.contains(q);
-    let mut labeler = Labeler::new(params, g.clone()).unwrap();
-    labeler.set_radar_from_lidar(radar_from_lidar);
+
+    /// The pipeline's spatial crop (radar frame): inside the field of view, outside the ego box.
+    fn kept(&self, q: &[f32; 3]) -> bool {
+        self.fov.contains(q) && !self.ego_box.contains(q)
+    }
+}
+
+/// Whether our first return `o` matches the truth `t` (±1 bin; no-hit R only matches no-hit).
+fn agrees(t: usize, o: usize, r: usize) -> bool {
+    if t == r || o == r {
+        t == o
+    } else {
+        t.abs_diff(o) <= 1
+    }
+}
+
+fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
+    let mut su = Setup::new(preset, frames, geometry);
+    let g = su.geometry.clone();
     let mask = ValidMask::from_geometry(&g);
     let mut truth = Vec::new();
     let mut s = SceneScore { columns: 0, within_one: 0, truth_hits: 0, our_hits: 0 };
     let r = g.range_bins();
     for k in 0..frames {
-        let Some((points, point_truth)) = sim.lidar_at(k) else { panic!("LiDAR disabled") };
-        first_return_from_truth_where(points, point_truth, &radar_from_lidar, &g, keep, &mut truth);
+        let Some((points, point_truth)) = su.sim.lidar_at(k) else { panic!("LiDAR disabled") };
+        // The truth rule gets the pipeline's own crop (field of view, ego box), so that the two
+        // differ only in what ground segmentation and the plane fit decide.
+        let (fov, ego_box) = (&su.fov, &su.ego_box);
+        let keep = |q: &[f32; 3]| fov.contains(q) && !ego_box.contains(q);
+        first_return_from_truth_where(points, point_truth, &su.radar_from_lidar, &g, keep, &mut truth);
         let cloud = PointCloud::new(points.to_vec()).unwrap();
-        let ours = labeler.label_sweep(&cloud).unwrap().first_return;
+        let ours = su.labeler.label_sweep(&cloud).unwrap().first_return;
         for (a, &t) in truth.iter().enumerate() {
             if !mask.column_is_valid(a) {
                 continue;
@@ -71,26 +110,172 @@ fn score_preset(preset: Preset, frames: usize, geometry: &str) -> SceneScore {
             s.columns += 1;
             s.truth_hits += usize::from(t < r);
             s.our_hits += usize::from(o < r);
-            let ok = if t == r || o == r { t == o } else { t.abs_diff(o) <= 1 };
-            s.within_one += usize::from(ok);
+            s.within_one += usize::from(agrees(t, o, r));
         }
     }
     s
 }
 
+/// Per-point facts of one labelled sweep, for explaining a disagreeing column.
+struct PointFacts {
+    /// (range bin, azimuth bin) of the radar-frame point.
+    bin: Option<(usize, usize)>,
+    /// Obstacle evidence in our pipeline (non-ground, kept by the crop, inside the band).
+    ours: bool,
+    /// Obstacle by the truth rule (and kept by the crop).
+    truth: bool,
+    /// Dropped by the crop.
+    cropped: bool,
+    /// Patchwork++ said ground.
+    ground: bool,
+    /// Height above our local plane, m.
+    h_plane: f64,
+}
+
+/// Why a column disagrees: the nearest point that decides it, classified. (a) a truth obstacle
+/// point Patchwork++ called ground; (b) the plane and the true road disagree on whether a
+/// point lies in the 0.1–2.5 m band; (c) the crop (cannot happen: the truth uses the same
+/// crop); (d) a ground or kerb point that our pipeline keeps as an obstacle; (e) other.
+fn cause(
+    a: usize,
+    t: usize,
+    o: usize,
+    r: usize,
+    facts: &[PointFacts],
+    truth: &[PointTruth],
+    band: (f64, f64),
+) -> String {
+    let in_column_before = |f: &PointFacts, lim: usize| matches!(f.bin, Some((rb, ab)) if ab == a && rb < lim);
+    let nearest = |pick: &dyn Fn(&PointFacts) -> bool, lim: usize| {
+        (0..facts.len()).filter(|&i| pick(&facts[i]) && in_column_before(&facts[i], lim)).min_by_key(|&i| facts[i].bin)
+    };
+    let class = |i: usize| truth[i].class.map_or("-".to_string(), |c| format!("{c:?}"));
+    if o < t {
+        // Ours is nearer: the nearest of our evidence points that the truth does not count.
+        let lim = if t == r { r } else { t - 1 };
+        let Some(i) = nearest(&|f| f.ours && !f.truth, lim) else { return "e: other (ours nearer)".into() };
+        match truth[i].kind {
+            HitKind::EgoBody => "c: ego body kept".into(),
+            HitKind::Ground => "d: road surface kept as obstacle".into(),
+            HitKind::Object if truth[i].class == Some(ObjectClass::Kerb) => "d: kerb kept as obstacle".into(),
+            HitKind::Object => {
+                let h = truth[i].height_above_road_m as f64;
+                let side = if h < band.0 { "below 0.1 m" } else { "above 2.5 m" };
+                format!("b: {} truly {side} but inside the band above our plane", class(i))
+            }
+        }
+    } else {
+        // The truth is nearer: why the nearest truth obstacle point is not our evidence.
+        let lim = if o == r { r } else { o - 1 };
+        let Some(i) = nearest(&|f| f.truth && !f.ours, lim) else { return "e: other (truth nearer)".into() };
+        let f = &facts[i];
+        if f.cropped {
+            "c: cropped".into()
+        } else if f.ground {
+            format!("a: {} called ground by Patchwork++", class(i))
+        } else if f.h_plane < band.0 {
+            format!("b: {} below 0.1 m above our plane", class(i))
+        } else if f.h_plane > band.1 {
+            format!("b: {} above 2.5 m above our plane", class(i))
+        } else {
+            "e: other (truth nearer)".into()
+        }
+    }
+}
+
+/// Count the causes of every disagreeing column over `frames` frames of `preset`.
+fn miss_causes(preset: Preset, frames: usize, geometry: &str) -> (usize, usize, BTreeMap<String, usize>) {
+    let mut su = Setup::new(preset, frames, geometry);
+    let g = su.geometry.clone();
+    let mask = ValidMask::from_geometry(&g);
+    let band = (su.labeler.params().height.min_m, su.labeler.params().height.max_m);
+    let r = g.range_bins();
+    let (mut truth, mut radar) = (Vec::new(), Vec::new());
+    let (mut columns, mut misses, mut causes) = (0, 0, BTreeMap::new());
+    for k in 0..frames {
+        su.sim.lidar_at(k);
+        let (Some(points), Some(pt)) = (su.sim.last_lidar_points(), su.sim.last_lidar_truth()) else {
+            panic!("LiDAR disabled")
+        };
+        let (points, pt) = (points.to_vec(), pt.to_vec());
+        first_return_from_truth_where(&points, &pt, &su.radar_from_lidar, &g, |q| su.kept(q), &mut truth);
+        let label = su.labeler.label_sweep(&PointCloud::new(points.clone()).unwrap()).unwrap();
+        let ground = &su.labeler.products().ground_mask;
+        radar.clear();
+        spatial::to_radar_frame(&points, 0..points.len(), &su.radar_from_lidar, &mut radar);
+        let facts: Vec<PointFacts> = radar
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                let cropped = !su.kept(q);
+                let h_plane = label.plane.plane.height_of(q);
+                let h_true = pt[i].height_above_road_m;
+                PointFacts {
+                    bin: g.nearest_bin_of_point(q[0] as f64, q[1] as f64, q[2] as f64),
+                    ours: !ground[i] && !cropped && h_plane >= band.0 && h_plane <= band.1,
+                    truth: pt[i].kind == HitKind::Object
+                        && pt[i].class != Some(ObjectClass::Kerb)
+                        && (LABEL_HEIGHT_M.0..=LABEL_HEIGHT_M.1).contains(&h_true)
+                        && !cropped,
+                    cropped,
+                    ground: ground[i],
+                    h_plane,
+                }
+            })
+            .collect();
+        for (a, &t) in truth.iter().enumerate() {
+            if !mask.column_is_valid(a) {
+                continue;
+            }
+            columns += 1;
+            let o = label.first_return.bins()[a];
+            if !agrees(t, o, r) {
+                misses += 1;
+                *causes.entry(cause(a, t, o, r, &facts, &pt, band)).or_insert(0) += 1;
+            }
+        }
+    }
+    (columns, misses, causes)
+}
+
+/// Diagnostic: the cause of every disagreeing column, counted per preset (whole scenes unless
+/// `RADAR_OGM_SIM_FRAMES`; one preset with `RADAR_OGM_SIM_PRESET`).
 #[test]
-#[ignore = "misses 98 % on suburban-trees (97.6 %) and urban-canyon (97.9 %); see module docs"]
-fn labels_match_simulator_truth_on_every_preset() {
-    // A whole scene: the simulator's default sequence length unless overridden.
-    let frames = std::env::var("RADAR_OGM_SIM_FRAMES")
+#[ignore = "diagnostic printout, about as slow as the whole-scene check"]
+fn miss_causes_per_preset() {
+    let frames = frames_from_env();
+    let only = std::env::var("RADAR_OGM_SIM_PRESET").ok();
+    for preset in Preset::ALL {
+        if only.as_deref().is_some_and(|o| o != preset.name()) {
+            continue;
+        }
+        let (columns, misses, causes) = miss_causes(preset, frames, &geometry_from_env());
+        println!(
+            "{:16} {frames} frames: {misses} of {columns} columns disagree ({:.2} % agree)",
+            preset.name(),
+            100.0 * (1.0 - misses as f64 / columns as f64)
+        );
+        for (c, n) in &causes {
+            println!("    {n:5}  {c}");
+        }
+        // The truth rule applies the pipeline's crop, so the crop can never explain a miss.
+        assert!(!causes.keys().any(|c| c.starts_with("c:")), "{preset:?}: {causes:?}");
+    }
+}
+
+fn frames_from_env() -> usize {
+    std::env::var("RADAR_OGM_SIM_FRAMES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| SimConfig::default().frames);
+        .unwrap_or_else(|| SimConfig::default().frames)
+}
+
+/// Score every preset over `frames` frames; panics naming each preset below the bar.
+fn check_every_preset(frames: usize, geometry: &str) {
     let started = std::time::Instant::now();
-    let geometry = std::env::var("RADAR_OGM_SIM_GEOMETRY").unwrap_or_else(|_| "compact".into());
     let mut failures = Vec::new();
     for preset in Preset::ALL {
-        let s = score_preset(preset, frames, &geometry);
+        let s = score_preset(preset, frames, geometry);
         let agreement = s.within_one as f64 / s.columns as f64;
         println!(
             "{:16} {frames} frames: {:.2} % of {} valid columns within ±1 bin (truth hits {}, ours {})",
@@ -107,4 +292,21 @@ fn labels_match_simulator_truth_on_every_preset() {
     }
     println!("{} presets in {:.1} s", Preset::ALL.len(), started.elapsed().as_secs_f64());
     assert!(failures.is_empty(), "below {} %: {failures:?}", 100.0 * MIN_AGREEMENT);
+}
+
+fn geometry_from_env() -> String {
+    std::env::var("RADAR_OGM_SIM_GEOMETRY").unwrap_or_else(|_| "compact".into())
+}
+
+/// The criterion: whole scenes (the simulator's default sequence length).
+#[test]
+#[ignore = "whole scenes, 350 simulated LiDAR sweeps: about 40 s in the test profile on 2 cores; run with --ignored"]
+fn labels_match_simulator_truth_on_every_preset() {
+    check_every_preset(frames_from_env(), &geometry_from_env());
+}
+
+/// The same check on the first frames of every scene, fast enough for every test run.
+#[test]
+fn labels_match_simulator_truth_on_every_scene_start() {
+    check_every_preset(QUICK_FRAMES, &geometry_from_env());
 }
