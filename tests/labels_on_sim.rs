@@ -1,22 +1,54 @@
 //! End to end on the simulator: the label pipeline (Patchwork++ included) against the first
 //! return the simulator computes from its per-point LiDAR truth (object points 0.1–2.5 m above
-//! the true road), over whole scenes of every preset.
+//! the true road, kerbs counted as ground surface), over whole scenes of every preset.
 //!
 //! Pass criterion: on ≥ 98 % of the valid columns of a scene (all frames together) our label
-//! is within ±1 range bin of the truth label (no-hit equals no-hit only).
+//! is within ±1 range bin of the truth label (no-hit equals no-hit only). The truth rule gets
+//! the pipeline's own field-of-view crop and ego box
+//! ([`first_return_from_truth_where`]), so the two differ only in what ground segmentation and
+//! the plane fit decide.
 //!
-//! `RADAR_OGM_SIM_FRAMES` sets the frames per scene (default 20); `RADAR_OGM_SIM_GEOMETRY`
-//! the sensor (`compact` default, or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++
-//! sequentially.
+//! - `labels_match_simulator_truth_on_every_preset` (ignored: 350 sweeps, about 40–46 s on
+//!   the 2-core build machine in the test profile or in release, which cost about the same
+//!   as the simulated LiDAR dominates): whole scenes, the simulator's default 50 frames.
+//! - `labels_match_simulator_truth_on_every_scene_start` (runs by default, about 7 s): the
+//!   same check on the first 6 frames.
+//! - `miss_causes_per_preset` (ignored): counts the cause of every disagreeing column.
 //!
-//! **Status: ignored — it misses the 98 % bar on two presets.** The simulator's truth rule now
-//! treats kerbs as ground surface (as Patchwork++ and the thesis pipeline do; see
-//! `radar_ogm_sim::realism`). Measured (compact, seed 11, 20 frames, fresh mode; sequential in
-//! brackets): open-road 99.72 % (98.33), suburban-trees **97.59 %** (97.04), urban-canyon
-//! **97.87 %** (96.48), campus-cyclists 99.72 % (99.72), parking-lot 98.89 % (99.17),
-//! junction-traffic 98.15 % (99.44), mixed 99.26 % (98.98). Before the kerb rule the worst
-//! preset was at 11 %. The remaining misses have not been analysed yet. Run with
+//! `RADAR_OGM_SIM_FRAMES` sets the frames per scene of the ignored tests; `RADAR_OGM_SIM_PRESET`
+//! picks one preset for the diagnostic; `RADAR_OGM_SIM_GEOMETRY` the sensor (`compact` default,
+//! or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++ sequentially. Run with
 //! `cargo test --test labels_on_sim -- --ignored --nocapture`.
+//!
+//! Measured (compact, seed 11, 50 frames = whole scenes, 2700 valid columns per preset),
+//! fresh Patchwork++ per sweep (the criterion) / sequential:
+//!
+//! | preset           | fresh   | sequential |
+//! |------------------|---------|------------|
+//! | open-road        | 99.96 % | 99.96 %    |
+//! | suburban-trees   | 99.85 % | 99.85 %    |
+//! | urban-canyon     | 99.85 % | **95.56 %** |
+//! | campus-cyclists  | 99.52 % | **95.48 %** |
+//! | parking-lot      | 99.78 % | 99.96 %    |
+//! | junction-traffic | 99.59 % | 98.30 %    |
+//! | mixed            | 98.85 % | 98.81 %    |
+//!
+//! What remains (fresh): (a) object points Patchwork++ calls ground — 5 car, 1 pole,
+//! 1 pedestrian columns; (b) the single local plane against undulating roads — 23 columns
+//! where far tree crowns (true 2.6–2.9 m above the road, 35–50 m out; 21 of them in mixed)
+//! and 1 where a building's top fall inside the band above the plane, 2 where a car's lowest
+//! points fall below 0.1 m; (d) 12 cm kerbs (34 columns) and road points (3) that Patchwork++
+//! leaves non-ground and that lie 0.1 m or more above our plane. Sequential mode misses the bar on two presets for one reason: A-GLE
+//! tightens the thresholds over the sequence and then rejects kerb patches (120 kerb columns
+//! in urban-canyon, 119 in campus-cyclists, 46 in junction-traffic). That is Patchwork++'s own
+//! behaviour: on these sweeps the port agrees with `pypatchworkpp` 1.4.1 point for point
+//! (≥ 99.98 % of the points of every sweep; checked on mixed and parking-lot fresh and on
+//! urban-canyon and campus-cyclists sequential).
+//!
+//! Before the simulated ego body got a bonnet below its roof, the body hid the road up to
+//! ≈ 7–11 m ahead, so zone-0 Patchwork++ patches ahead held only the tops (0.95 m) of cars
+//! parked alongside, which it took for ground: parking-lot was at 91.5 %, suburban-trees at
+//! 97.0 %, urban-canyon at 98.0 % (fresh, whole scenes).
 
 use std::collections::BTreeMap;
 
