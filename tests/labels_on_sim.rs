@@ -8,9 +8,9 @@
 //! ([`first_return_from_truth_where`]), so the two differ only in what ground segmentation and
 //! the plane fit decide.
 //!
-//! - `labels_match_simulator_truth_on_every_preset` (ignored: 350 sweeps, about 40–46 s on
-//!   the 2-core build machine in the test profile or in release, which cost about the same
-//!   as the simulated LiDAR dominates): whole scenes, the simulator's default 50 frames.
+//! - `labels_match_simulator_truth_on_every_preset` (ignored: 350 simulated sweeps, 44–54 s
+//!   on the shared 2-core build machine in the test profile, about the same in release: the
+//!   LiDAR ray casting dominates): whole scenes, the simulator's default 50 frames.
 //! - `labels_match_simulator_truth_on_every_scene_start` (runs by default, about 7 s): the
 //!   same check on the first 6 frames.
 //! - `miss_causes_per_preset` (ignored): counts the cause of every disagreeing column.
@@ -44,6 +44,10 @@
 //! behaviour: on these sweeps the port agrees with `pypatchworkpp` 1.4.1 point for point
 //! (≥ 99.98 % of the points of every sweep; checked on mixed and parking-lot fresh and on
 //! urban-canyon and campus-cyclists sequential).
+//!
+//! With `RADAR_OGM_SIM_GEOMETRY=radelft` (10150 valid columns per preset, fresh): open-road
+//! 99.98 %, suburban-trees 99.81 %, urban-canyon 99.89 %, campus-cyclists 99.77 %, parking-lot
+//! 99.39 %, junction-traffic 99.80 %, mixed 98.96 %.
 //!
 //! Before the simulated ego body got a bonnet below its roof, the body hid the road up to
 //! ≈ 7–11 m ahead, so zone-0 Patchwork++ patches ahead held only the tops (0.95 m) of cars
@@ -332,7 +336,7 @@ fn geometry_from_env() -> String {
 
 /// The criterion: whole scenes (the simulator's default sequence length).
 #[test]
-#[ignore = "whole scenes, 350 simulated LiDAR sweeps: about 40 s in the test profile on 2 cores; run with --ignored"]
+#[ignore = "whole scenes, 350 simulated LiDAR sweeps: 44–54 s in the test profile on 2 cores; run with --ignored"]
 fn labels_match_simulator_truth_on_every_preset() {
     check_every_preset(frames_from_env(), &geometry_from_env());
 }
