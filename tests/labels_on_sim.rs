@@ -8,14 +8,12 @@
 //! ([`first_return_from_truth_where`]), so the two differ only in what ground segmentation and
 //! the plane fit decide.
 //!
-//! - `labels_match_simulator_truth_on_every_preset` (ignored: 350 simulated sweeps, 44–54 s
-//!   on the shared 2-core build machine in the test profile, about the same in release: the
-//!   LiDAR ray casting dominates): whole scenes, the simulator's default 50 frames.
-//! - `labels_match_simulator_truth_on_every_scene_start` (runs by default, about 7 s): the
-//!   same check on the first 6 frames.
+//! - `labels_match_simulator_truth_on_every_preset`: whole scenes, the simulator's default 50
+//!   frames (350 simulated sweeps; the presets run in parallel, the LiDAR ray casting
+//!   dominates).
 //! - `miss_causes_per_preset` (ignored): counts the cause of every disagreeing column.
 //!
-//! `RADAR_OGM_SIM_FRAMES` sets the frames per scene of the ignored tests; `RADAR_OGM_SIM_PRESET`
+//! `RADAR_OGM_SIM_FRAMES` sets the frames per scene; `RADAR_OGM_SIM_PRESET`
 //! picks one preset for the diagnostic; `RADAR_OGM_SIM_GEOMETRY` the sensor (`compact` default,
 //! or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++ sequentially. Run with
 //! `cargo test --test labels_on_sim -- --ignored --nocapture`.
@@ -66,7 +64,6 @@ use radar_ogm_sim::{SimConfig, SimSource};
 
 const MIN_AGREEMENT: f64 = 0.98;
 /// Frames per preset of the quick check that runs by default.
-const QUICK_FRAMES: usize = 6;
 
 struct SceneScore {
     columns: usize,
@@ -310,8 +307,13 @@ fn frames_from_env() -> usize {
 fn check_every_preset(frames: usize, geometry: &str) {
     let started = std::time::Instant::now();
     let mut failures = Vec::new();
-    for preset in Preset::ALL {
-        let s = score_preset(preset, frames, geometry);
+    // The presets are independent (the LiDAR ray casting dominates): score them in parallel.
+    let scores: Vec<SceneScore> = std::thread::scope(|scope| {
+        let handles: Vec<_> =
+            Preset::ALL.iter().map(|&preset| scope.spawn(move || score_preset(preset, frames, geometry))).collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+    });
+    for (preset, s) in Preset::ALL.into_iter().zip(scores) {
         let agreement = s.within_one as f64 / s.columns as f64;
         println!(
             "{:16} {frames} frames: {:.2} % of {} valid columns within ±1 bin (truth hits {}, ours {})",
@@ -336,13 +338,6 @@ fn geometry_from_env() -> String {
 
 /// The criterion: whole scenes (the simulator's default sequence length).
 #[test]
-#[ignore = "whole scenes, 350 simulated LiDAR sweeps: 44–54 s in the test profile on 2 cores; run with --ignored"]
 fn labels_match_simulator_truth_on_every_preset() {
     check_every_preset(frames_from_env(), &geometry_from_env());
-}
-
-/// The same check on the first frames of every scene, fast enough for every test run.
-#[test]
-fn labels_match_simulator_truth_on_every_scene_start() {
-    check_every_preset(QUICK_FRAMES, &geometry_from_env());
 }
