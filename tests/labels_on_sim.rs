@@ -63,7 +63,6 @@ use radar_ogm_sim::scene::ObjectClass;
 use radar_ogm_sim::{SimConfig, SimSource};
 
 const MIN_AGREEMENT: f64 = 0.98;
-/// Frames per preset of the quick check that runs by default.
 
 struct SceneScore {
     columns: usize,
