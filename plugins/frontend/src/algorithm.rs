@@ -16,7 +16,8 @@
 //! 1. **Doppler** (parallel over blocks of 8 samples): per sample n the (L × V) slab is
 //!    contiguous in the frame; window (w_r[n]/N_r · w_d[l]/N_d, the scalings folded in), a
 //!    blocked transpose into C lines, zero pad to N_d, C FFTs in one call. The block's spectra
-//!    go to `doppler_spectra[d][c][n]` as runs of 8 consecutive samples (a cache line each).
+//!    go to `doppler_spectra[d][block][c][k]` (n = 8·block + k): per Doppler bin, one
+//!    contiguous run of C·8 values per block.
 //! 2. **Range, TDMA, azimuth** (parallel over Doppler bins, fused so the data never round-trip
 //!    through memory): the (C × N) block of bin d is contiguous; zero pad to N_r, C range FFTs,
 //!    then over the cropped range rows (vectorised along range) the TDMA hypothesis test and
@@ -340,7 +341,8 @@ pub struct CascadeFrontend {
     /// Overlap pairs (slot k, slot k+1) as indices into `used`.
     pairs: Vec<(usize, usize)>,
     tdma: TdmaPlan,
-    /// Doppler spectra (windowed, scaled, fftshifted), [d][c][n]: each stage-2 task reads one
+    /// Doppler spectra (windowed, scaled, fftshifted), [d][block][c][k] with sample
+    /// n = 8·block + k: each stage-2 task reads one
     /// contiguous block.
     doppler_spectra: Vec<Complex32>,
     /// (R, D) devkit `dopplerFold` of the last frame.
@@ -602,8 +604,8 @@ impl CascadeFrontend {
     /// seen.
     ///
     /// # Safety
-    /// `spectra` points to `doppler_spectra` (length D·C·N), which outlives the call; only the
-    /// runs of this block's samples are written, and no other task handles this block.
+    /// `spectra` points to `doppler_spectra` (length D·⌈N/8⌉·C·8), which outlives the call;
+    /// only the runs of this block's samples are written, and no other task handles this block.
     #[inline(always)]
     unsafe fn doppler_block(
         &self,
