@@ -342,8 +342,7 @@ pub struct CascadeFrontend {
     pairs: Vec<(usize, usize)>,
     tdma: TdmaPlan,
     /// Doppler spectra (windowed, scaled, fftshifted), [d][block][c][k] with sample
-    /// n = 8·block + k: each stage-2 task reads one
-    /// contiguous block.
+    /// n = 8·block + k: each stage-2 task reads one contiguous block.
     doppler_spectra: Vec<Complex32>,
     /// (R, D) devkit `dopplerFold` of the last frame.
     fold: Array2<i16>,
