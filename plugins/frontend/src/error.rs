@@ -77,6 +77,91 @@ pub enum FrontendError {
         /// The offending value.
         value: f32,
     },
+    /// A TI MMWCAS capture folder lacks a device's `_data.bin` or `_idx.bin` file.
+    #[error("{dir}: TI capture: missing {device} {what}{}", index.as_ref().map(|i| format!(" for capture index {i}")).unwrap_or_default())]
+    TiMissingFile {
+        /// The capture folder.
+        dir: PathBuf,
+        /// `master`, `slave1`, `slave2` or `slave3`.
+        device: String,
+        /// The capture index (`%04d`), when one is concerned.
+        index: Option<String>,
+        /// Which file (`data file *_<idx>_data.bin`, `index file *_<idx>_idx.bin`).
+        what: String,
+    },
+    /// The devices of a TI capture folder do not have the same capture indices.
+    #[error("{dir}: TI capture: {device} has capture indices {found}, master has {master}")]
+    TiMismatchedIndices {
+        /// The capture folder.
+        dir: PathBuf,
+        /// The device whose indices differ from the master's.
+        device: String,
+        /// The master's capture indices.
+        master: String,
+        /// This device's capture indices.
+        found: String,
+    },
+    /// A TI capture file name does not follow `<...device...>_<idx>_..._<idx>_data.bin`, or two
+    /// files claim the same device and index.
+    #[error("{path}: TI capture file name: {reason}")]
+    TiBadFileName {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A TI device data file does not hold a whole number of frames.
+    #[error("{path}: {file_bytes} bytes is not a multiple of the frame size {frame_bytes} bytes ({what})")]
+    TiPartialFrame {
+        /// The data file.
+        path: PathBuf,
+        /// Its size, bytes.
+        file_bytes: u64,
+        /// Bytes per frame and device from the sensor config.
+        frame_bytes: u64,
+        /// The frame layout the size was derived from.
+        what: String,
+    },
+    /// A TI device data file holds fewer frames than the master's `_idx.bin` declares valid.
+    #[error("{path}: holds {frames_in_file} frames, but {idx_path} declares {valid_frames} valid frames")]
+    TiTooFewFrames {
+        /// The data file.
+        path: PathBuf,
+        /// Whole frames in it.
+        frames_in_file: u64,
+        /// Valid frames from the master index file.
+        valid_frames: u64,
+        /// The master index file.
+        idx_path: PathBuf,
+    },
+    /// A TI `_idx.bin` file is too short to hold the header word with the valid-frame count.
+    #[error("{path}: TI index file of {bytes} bytes is too short (the valid-frame count is the 4th little-endian uint32, bytes 12..16, so at least {needed} bytes are needed)")]
+    TiIdxHeaderTooShort {
+        /// The index file.
+        path: PathBuf,
+        /// Its size, bytes.
+        bytes: u64,
+        /// Bytes needed.
+        needed: u64,
+    },
+    /// A frame index past the end of a capture.
+    #[error("frame {index} is out of range: the capture has {frames} frames (0-based output numbering)")]
+    FrameOutOfRange {
+        /// The index asked for (0-based).
+        index: usize,
+        /// Frames available.
+        frames: usize,
+    },
+    /// A TI calibration JSON file is malformed or does not fit the sensor.
+    #[error("{path}: bad TI calibration `{field}`: {reason}")]
+    Calibration {
+        /// The calibration file (or `<memory>`).
+        path: PathBuf,
+        /// The JSON field at fault.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 impl FrontendError {

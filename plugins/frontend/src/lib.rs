@@ -36,7 +36,9 @@ pub mod algorithm;
 pub mod error;
 pub mod io;
 pub mod params;
+pub mod ti;
 
 pub use algorithm::{CascadeFrontend, TdmaPlan};
 pub use error::FrontendError;
 pub use params::{FrontendParams, Window};
+pub use ti::{TiCalibration, TiCapture};
