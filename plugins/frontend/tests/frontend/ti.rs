@@ -58,7 +58,7 @@ fn write_capture_raw(
     sample: impl Fn(usize, usize, usize, usize, usize, usize) -> (i16, i16),
 ) {
     let (n_s, n_l, n_t) = (sensor.samples_per_chirp, sensor.chirp_loops, sensor.tx_slots());
-    for d in 0..4 {
+    for (d, device) in DEVICES.iter().enumerate() {
         let mut bytes = Vec::with_capacity(file_frames * frame_bytes_per_device(sensor) as usize);
         for f in 0..file_frames {
             for l in 0..n_l {
@@ -74,7 +74,7 @@ fn write_capture_raw(
             }
         }
         std::fs::write(dir.join(data_name(d, idx)), bytes).expect("write data");
-        write_idx(&dir.join(format!("{}_{idx:04}_idx.bin", DEVICES[d])), valid_frames);
+        write_idx(&dir.join(format!("{device}_{idx:04}_idx.bin")), valid_frames);
     }
 }
 
@@ -100,6 +100,9 @@ fn quantise(adc: &AdcFrame, scale: f32) -> Vec<(i16, i16)> {
     adc.data.iter().map(|x| ((x.re * scale).round() as i16, (x.im * scale).round() as i16)).collect()
 }
 
+/// (device, n, l, t, r, byte offset in the frame, I, Q, output channel v).
+type Poke = (usize, usize, usize, usize, usize, u64, i16, i16, usize);
+
 /// Hand-computed byte offsets in full RaDelft-sized files (sparse, zero-filled), and where each
 /// poked sample lands after the device concatenation and the RX reorder.
 #[test]
@@ -113,15 +116,15 @@ fn radelft_layout_hand_computed_offsets() {
     // master RX 0 is RX 1; TI_Cascade_RX_ID(5) = 1 → k = 4: v = 4.
     // slave1 RX 2 is RX 7; TI_Cascade_RX_ID(15) = 7 → k = 14: v = 14.
     // slave3 RX 3 is RX 16; TI_Cascade_RX_ID(4) = 16 → k = 3: v = 16·11 + 3 = 179; last 4 bytes.
-    let pokes: [(usize, usize, usize, usize, usize, u64, i16, i16, usize); 4] = [
+    let pokes: [Poke; 4] = [
         (2, 5, 3, 7, 1, 176_212, 1234, -567, 121),
         (0, 0, 0, 0, 0, 0, 7, -8, 4),
         (1, 1, 0, 0, 2, 24, i16::MAX, i16::MIN, 14),
         (3, 255, 127, 11, 3, 6_291_452, -1, 1, 179),
     ];
     let dir = tempfile::tempdir().expect("tempdir");
-    for d in 0..4 {
-        let path = dir.path().join(format!("{}_0000_data.bin", DEVICES[d]));
+    for (d, device) in DEVICES.iter().enumerate() {
+        let path = dir.path().join(format!("{device}_0000_data.bin"));
         let mut f = OpenOptions::new().create(true).write(true).truncate(true).open(&path).expect("create");
         f.set_len(2 * fb).expect("set_len");
         // File frame 0 (skipped) gets a decoy at the same positions.
@@ -136,7 +139,7 @@ fn radelft_layout_hand_computed_offsets() {
                 f.write_all(&q.to_le_bytes()).expect("write");
             }
         }
-        write_idx(&dir.path().join(format!("{}_0000_idx.bin", DEVICES[d])), 2);
+        write_idx(&dir.path().join(format!("{device}_0000_idx.bin")), 2);
     }
     let mut cap = TiCapture::open(dir.path(), &s).expect("open");
     assert_eq!(cap.frames(), 1, "2 valid frames, the first skipped");
@@ -293,8 +296,8 @@ fn calibration_table_formula() {
     let n_s = s.samples_per_chirp;
     assert_eq!(table.len(), 12 * 16 * n_s);
     // TX slot 0 (TX id 12, the reference), RX 0: no correction at all.
-    for n in 0..n_s {
-        assert!((table[n] - Complex32::new(1.0, 0.0)).norm() < 1e-6);
+    for c in &table[..n_s] {
+        assert!((c - Complex32::new(1.0, 0.0)).norm() < 1e-6);
     }
     // Slot 3 = TX id 9, device RX 5, sample 7.
     let (t, g, n) = (3usize, 5usize, 7usize);
@@ -433,7 +436,8 @@ fn bad_calibrations_give_typed_errors() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let good = random_calibration(&s, &mut rng, 1.0);
     good.validate(&s, Path::new("c.json")).expect("valid");
-    let cases: Vec<(&str, Box<dyn Fn(&mut TiCalibration)>)> = vec![
+    type Breaker = Box<dyn Fn(&mut TiCalibration)>;
+    let cases: Vec<(&str, Breaker)> = vec![
         (
             "TxToEnable",
             Box::new(|c| {
