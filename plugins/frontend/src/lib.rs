@@ -14,6 +14,9 @@
 //!
 //! The same implementation serves every [`radar_ogm::SensorConfig`]: `radelft` (12 TX, 16 RX,
 //! 86-element ULA, 500×128×240) and `compact` (3 TX, 4 RX, 10-element ULA, 128×32×64).
+//! TI MMWCAS raw captures (the RaDelft `RawData` folders: four device `_data.bin` + `_idx.bin`
+//! files per capture index) are read into the same [`radar_ogm::AdcFrame`] order by
+//! [`ti::TiCapture`], optionally with the devkit's frequency/phase calibration ([`ti::TiCalibration`]).
 //! Doppler-compressed range–azimuth maps come straight from the output with
 //! [`radar_ogm::RdaCube::doppler_mean`] / [`radar_ogm::RdaCube::doppler_max`].
 //!

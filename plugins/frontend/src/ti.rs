@@ -152,6 +152,9 @@ fn check_sensor(sensor: &SensorConfig) -> Result<(), FrontendError> {
             ),
         ));
     }
+    if frame_bytes_per_device(sensor) == 0 {
+        return Err(FrontendError::config("virtual_array.tx_azimuth", "a TI capture needs at least one TX slot"));
+    }
     Ok(())
 }
 
