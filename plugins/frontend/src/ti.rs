@@ -435,7 +435,7 @@ impl TiCapture {
             if found[d].keys().eq(found[0].keys()) {
                 continue;
             }
-            // A device with none of the master's indices is missing; a partial overlap is a mismatch.
+            // A device lacking some of the master's indices (and no others) misses files; any extra index is a mismatch.
             if let Some(&idx) = found[0].keys().find(|i| !found[d].contains_key(i)) {
                 if found[d].keys().all(|i| found[0].contains_key(i)) {
                     return Err(FrontendError::TiMissingFile {
