@@ -20,17 +20,23 @@ use radar_ogm_frontend::{CascadeFrontend, FrontendError, FrontendParams};
 use crate::argmax3;
 use crate::sim::{azimuth_of_column, range_of_row, simulate, Target};
 
-/// The RaDelft array (12 TX slots, 16 RX) with fewer samples and loops.
-fn small_sensor() -> SensorConfig {
+/// The RaDelft array (12 TX slots, 16 RX) with `samples` samples (range FFT 2×, cropped to
+/// `crop`) and `loops` loops (Doppler FFT of the same size).
+fn reduced_radelft(name: &str, samples: usize, loops: usize, crop: BinCrop) -> SensorConfig {
     let mut s = SensorConfig::radelft();
-    s.name = "radelft-small".into();
-    s.samples_per_chirp = 32;
-    s.chirp_loops = 8;
-    s.range_fft_size = 64;
-    s.range_crop = BinCrop { start: 4, len: 58 };
-    s.doppler_fft_size = 8;
-    s.validate().expect("small sensor is consistent");
+    s.name = name.into();
+    s.samples_per_chirp = samples;
+    s.chirp_loops = loops;
+    s.range_fft_size = 2 * samples;
+    s.range_crop = crop;
+    s.doppler_fft_size = loops;
+    s.validate().expect("reduced sensor is consistent");
     s
+}
+
+/// The RaDelft array with 32 samples and 8 loops.
+fn small_sensor() -> SensorConfig {
+    reduced_radelft("radelft-small", 32, 8, BinCrop { start: 4, len: 58 })
 }
 
 /// Write the `_idx.bin` header: 6 little-endian uint32 words, the 4th = valid frames.
@@ -476,14 +482,7 @@ fn bad_calibrations_give_typed_errors() {
 /// lands at the expected range row, zero Doppler and azimuth column, as the unquantised frame.
 #[test]
 fn point_target_through_capture_and_frontend() {
-    let mut s = SensorConfig::radelft();
-    s.name = "radelft-e2e".into();
-    s.samples_per_chirp = 64;
-    s.chirp_loops = 16;
-    s.range_fft_size = 128;
-    s.range_crop = BinCrop { start: 10, len: 116 };
-    s.doppler_fft_size = 16;
-    s.validate().expect("consistent");
+    let s = reduced_radelft("radelft-e2e", 64, 16, BinCrop { start: 10, len: 116 });
     let (row, col) = (57.3, 141.6);
     let adc = simulate(&s, &[Target::new(range_of_row(&s, row), 0.0, azimuth_of_column(&s, col))], 0.01, 5);
     let dir = tempfile::tempdir().expect("tempdir");
