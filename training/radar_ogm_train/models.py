@@ -1,0 +1,534 @@
+"""The thesis' learned models (§3.1.4–3.1.7, §3.2.2), for any polar geometry.
+
+Every model takes **raw linear magnitude** (DESIGN.md §5) and does its own normalisation and
+padding:
+
+* `InputNorm`: y = (log1p(x / s) − μ) / σ with buffers s, μ, σ fitted on training data
+  (`fit_input_norm`; s = median magnitude so that log1p is not linear at the noise floor).
+* `GridPad`: zero padding of the encoded (C, R, A) features by the geometry's network padding
+  (far range; both azimuth sides), then more far-range bins and a symmetric azimuth split until
+  both sides divide by 2^(levels−1) of the U-Net; the output is cropped back to (R, A).
+
+First-return head (`FirstReturnHead`, eq. 3.27): the range axis is **not pooled** for the R
+range logits: a 1×1 conv gives one logit per (range, azimuth) cell, the logit of "first return
+at range r of column θ". The **no-hit** logit of column θ comes from the column's features
+reduced over range (mean and max over the R physical rows of each channel), then a 2-layer
+MLP (2C → C → 1). Output (N, A, R+1), last entry no-hit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .geometry import Geometry
+
+ENCODERS = ("dse", "roldan", "projection", "doppler_mean", "doppler_max", "descriptor")
+
+
+# ------------------------------------------------------------------------------------------
+# normalisation and padding
+# ------------------------------------------------------------------------------------------
+class InputNorm(nn.Module):
+    """y = (log1p(x / s) − μ) / σ; s, μ, σ are buffers (saved in checkpoints and ONNX)."""
+
+    def __init__(self):
+        super().__init__()
+        self.register_buffer("scale", torch.tensor(1.0))
+        self.register_buffer("mean", torch.tensor(0.0))
+        self.register_buffer("std", torch.tensor(1.0))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (torch.log1p(x.clamp_min(0) / self.scale) - self.mean) / self.std
+
+    @torch.no_grad()
+    def fit(self, samples: torch.Tensor) -> None:
+        """Fit s, μ, σ on raw magnitudes (any shape)."""
+        x = samples.detach().float().flatten()
+        if x.numel() > 4_000_000:
+            x = x[torch.randperm(x.numel(), generator=torch.Generator().manual_seed(0))[:4_000_000]]
+        s = x.clamp_min(0).median().clamp_min(1e-12)
+        y = torch.log1p(x.clamp_min(0) / s)
+        self.scale.fill_(float(s))
+        self.mean.fill_(float(y.mean()))
+        self.std.fill_(float(y.std().clamp_min(1e-6)))
+
+
+def padded_shape(geometry: Geometry, levels: int) -> tuple[int, int, int, int, int]:
+    """(R', A', far range pad, left pad, right pad) of the network grid for a U-Net with
+    `levels` resolutions (divisible by 2^(levels−1))."""
+    m = 2 ** (levels - 1)
+    r = geometry.range_bins + geometry.pad_range_far
+    r_pad = geometry.pad_range_far + (-r) % m
+    a = geometry.azimuth_bins + 2 * geometry.pad_azimuth_each_side
+    extra = (-a) % m
+    left = geometry.pad_azimuth_each_side + extra // 2
+    right = geometry.pad_azimuth_each_side + extra - extra // 2
+    return (geometry.range_bins + r_pad, geometry.azimuth_bins + left + right, r_pad, left, right)
+
+
+class GridPad(nn.Module):
+    def __init__(self, geometry: Geometry, levels: int):
+        super().__init__()
+        _, _, self.r_pad, self.left, self.right = padded_shape(geometry, levels)
+        self.R, self.A = geometry.range_bins, geometry.azimuth_bins
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.pad(x, (self.left, self.right, 0, self.r_pad))
+
+    def crop(self, x: torch.Tensor) -> torch.Tensor:
+        return x[..., : self.R, self.left : self.left + self.A]
+
+
+# ------------------------------------------------------------------------------------------
+# Doppler encoders: (N, D, R, A) normalised → (N, C, R, A)
+# ------------------------------------------------------------------------------------------
+class DSEBranch(nn.Module):
+    def __init__(self, k: int, ch: int, stride: int):
+        super().__init__()
+        p = (k - 1) // 2
+        self.c1 = nn.Conv3d(1, ch, (k, 1, 1), stride=(stride, 1, 1), padding=(p, 0, 0), bias=False)
+        self.b1 = nn.BatchNorm3d(ch)
+        self.c2 = nn.Conv3d(ch, ch, (k, 1, 1), stride=(stride, 1, 1), padding=(p, 0, 0), bias=False)
+        self.b2 = nn.BatchNorm3d(ch)
+
+    def forward(self, x):
+        x = F.relu(self.b1(self.c1(x)))
+        return F.relu(self.b2(self.c2(x)))
+
+
+class DopplerSpectrumEncoder(nn.Module):
+    """The proposed range–azimuth-preserving DSE (eqs. 3.20–3.26): three branches with
+    Doppler kernels {3, 7, 15}, each 2 × [Conv3d (k,1,1), stride (4,1,1), BN, ReLU],
+    1 → C → C channels; concat (3C), 1×1×1 conv → C, BN, ReLU; max over the remaining
+    Doppler bins (8 for D = 128). Kernels have unit range/azimuth support, so cells stay
+    independent (in eval mode)."""
+
+    def __init__(self, doppler_bins: int, channels: int = 16, kernels: Sequence[int] = (3, 7, 15), stride: int = 4):
+        super().__init__()
+        self.branches = nn.ModuleList([DSEBranch(k, channels, stride) for k in kernels])
+        self.fuse = nn.Conv3d(channels * len(kernels), channels, 1, bias=False)
+        self.bn = nn.BatchNorm3d(channels)
+        self.out_channels = channels
+
+    def forward(self, x):  # (N, D, R, A)
+        x = x.unsqueeze(1)
+        y = torch.cat([b(x) for b in self.branches], dim=1)
+        y = F.relu(self.bn(self.fuse(y)))
+        return y.amax(dim=2)  # max-pool over the remaining Doppler axis
+
+
+class RoldanEncoder(nn.Module):
+    """"Roldan-style" encoder (eq. 3.19): Conv3d (5,3,3) then (4,3,3), Doppler stride 4 each,
+    C channels, BN + ReLU, then max over the remaining Doppler. Mixes neighbouring cells."""
+
+    def __init__(self, doppler_bins: int, channels: int = 16):
+        super().__init__()
+        self.c1 = nn.Conv3d(1, channels, (5, 3, 3), stride=(4, 1, 1), padding=(2, 1, 1), bias=False)
+        self.b1 = nn.BatchNorm3d(channels)
+        d1 = (doppler_bins + 4 - 5) // 4 + 1
+        k2 = min(4, d1)
+        self.c2 = nn.Conv3d(channels, channels, (k2, 3, 3), stride=(4, 1, 1), padding=(0, 1, 1), bias=False)
+        self.b2 = nn.BatchNorm3d(channels)
+        self.out_channels = channels
+
+    def forward(self, x):
+        x = x.unsqueeze(1)
+        x = F.relu(self.b1(self.c1(x)))
+        x = F.relu(self.b2(self.c2(x)))
+        return x.amax(dim=2)
+
+
+class ProjectionEncoder(nn.Module):
+    """1×1 conv D → C (eq. 3.18)."""
+
+    def __init__(self, doppler_bins: int, channels: int = 16):
+        super().__init__()
+        self.proj = nn.Conv2d(doppler_bins, channels, 1)
+        self.out_channels = channels
+
+    def forward(self, x):
+        return self.proj(x)
+
+
+class DopplerDescriptor(nn.Module):
+    """RadarOcc-style Doppler descriptor per cell: the top-k normalised magnitudes, their
+    Doppler indices (scaled to [−1, 1)), the mean and the standard deviation over Doppler:
+    2k + 2 channels (no learned weights)."""
+
+    def __init__(self, doppler_bins: int, k: int = 4):
+        super().__init__()
+        self.k = min(k, doppler_bins)
+        self.half = doppler_bins / 2.0
+        self.out_channels = 2 * self.k + 2
+
+    def forward(self, x):
+        vals, idx = torch.topk(x, self.k, dim=1)
+        idx = (idx.to(x.dtype) - self.half) / self.half
+        mean = x.mean(dim=1, keepdim=True)
+        std = (x - mean).pow(2).mean(dim=1, keepdim=True).sqrt()
+        return torch.cat([vals, idx, mean, std], dim=1)
+
+
+def make_encoder(kind: str, doppler_bins: int, channels: int = 16, descriptor_k: int = 4) -> nn.Module | None:
+    if kind == "dse":
+        return DopplerSpectrumEncoder(doppler_bins, channels)
+    if kind == "roldan":
+        return RoldanEncoder(doppler_bins, channels)
+    if kind == "projection":
+        return ProjectionEncoder(doppler_bins, channels)
+    if kind == "descriptor":
+        return DopplerDescriptor(doppler_bins, descriptor_k)
+    if kind in ("doppler_mean", "doppler_max"):
+        return None
+    raise ValueError(f"unknown encoder `{kind}`; expected one of {ENCODERS}")
+
+
+class RadarFrontEnd(nn.Module):
+    """Raw (N, D, R, A) → normalised, encoded (N, C, R, A) at the physical grid. For the
+    Doppler-mean / max variants the reduction comes first (on raw magnitude) and the
+    normalisation is fitted on the reduced map."""
+
+    def __init__(self, geometry: Geometry, encoder: str = "dse", channels: int = 16, descriptor_k: int = 4):
+        super().__init__()
+        self.kind = encoder
+        self.norm = InputNorm()
+        self.encoder = make_encoder(encoder, geometry.doppler_bins, channels, descriptor_k)
+        self.out_channels = 1 if self.encoder is None else self.encoder.out_channels
+
+    def reduce(self, x):
+        if self.kind == "doppler_mean":
+            return x.mean(dim=1, keepdim=True)
+        if self.kind == "doppler_max":
+            return x.amax(dim=1, keepdim=True)
+        return x
+
+    def forward(self, x):
+        x = self.norm(self.reduce(x))
+        return x if self.encoder is None else self.encoder(x)
+
+    @torch.no_grad()
+    def fit_norm(self, raw: torch.Tensor) -> None:
+        self.norm.fit(self.reduce(raw))
+
+
+# ------------------------------------------------------------------------------------------
+# U-Net 3+ (Huang et al. 2020) with full-scale skip connections
+# ------------------------------------------------------------------------------------------
+def conv_bn_relu(cin: int, cout: int, k: int = 3) -> nn.Sequential:
+    return nn.Sequential(nn.Conv2d(cin, cout, k, padding=k // 2, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+class UNet3Plus(nn.Module):
+    """U-Net 3+ on the range–azimuth plane. `widths` are the encoder channels per level
+    (thesis-sized 32…512, compact 8…128); every decoder level concatenates all five scales,
+    each mapped by a 3×3 conv to `cat_channels` (default widths[0]) after max-pooling
+    (shallower encoder levels) or bilinear upsampling (deeper levels), then a 3×3 conv to
+    `levels × cat_channels`. Output: features at full resolution."""
+
+    def __init__(self, in_channels: int, widths: Sequence[int] = (8, 16, 32, 64, 128), cat_channels: int | None = None):
+        super().__init__()
+        self.widths = list(widths)
+        L = len(self.widths)
+        if L < 2:
+            raise ValueError("U-Net 3+ needs at least 2 levels")
+        self.levels = L
+        cat = cat_channels or self.widths[0]
+        up = cat * L
+        self.out_channels = up
+        self.enc = nn.ModuleList()
+        cin = in_channels
+        for w in self.widths:
+            self.enc.append(nn.Sequential(conv_bn_relu(cin, w), conv_bn_relu(w, w)))
+            cin = w
+        # decoder level i (0 = full resolution … L−2); level L−1 is the bottom encoder output
+        self.dec_in = nn.ModuleList()
+        self.dec_out = nn.ModuleList()
+        for i in range(L - 1):
+            branches = nn.ModuleList()
+            for j in range(L):
+                if j <= i:  # encoder level j, pooled down by 2^(i−j)
+                    branches.append(conv_bn_relu(self.widths[j], cat))
+                elif j == L - 1:  # bottom encoder
+                    branches.append(conv_bn_relu(self.widths[-1], cat))
+                else:  # decoder level j (deeper), upsampled
+                    branches.append(conv_bn_relu(up, cat))
+            self.dec_in.append(branches)
+            self.dec_out.append(conv_bn_relu(up, up))
+
+    def forward(self, x):
+        L = self.levels
+        e = []
+        for i, blk in enumerate(self.enc):
+            if i > 0:
+                x = F.max_pool2d(x, 2)
+            x = blk(x)
+            e.append(x)
+        d: dict[int, torch.Tensor] = {L - 1: e[-1]}
+        for i in range(L - 2, -1, -1):
+            parts = []
+            for j in range(L):
+                if j <= i:
+                    src = e[j]
+                    f = 2 ** (i - j)
+                    if f > 1:
+                        src = F.max_pool2d(src, f, f)
+                else:
+                    src = d[j]
+                    src = F.interpolate(src, scale_factor=2 ** (j - i), mode="bilinear", align_corners=False)
+                parts.append(self.dec_in[i][j](src))
+            d[i] = self.dec_out[i](torch.cat(parts, dim=1))
+        return d[0]
+
+
+class FirstReturnHead(nn.Module):
+    """(N, C, R, A) features → (N, A, R+1) first-return logits (module docs)."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.range_logit = nn.Conv2d(channels, 1, 1)
+        self.nohit = nn.Sequential(nn.Linear(2 * channels, channels), nn.ReLU(inplace=True), nn.Linear(channels, 1))
+
+    def forward(self, f):
+        r = self.range_logit(f)[:, 0]  # (N, R, A)
+        pooled = torch.cat([f.mean(dim=2), f.amax(dim=2)], dim=1)  # (N, 2C, A)
+        nh = self.nohit(pooled.transpose(1, 2))  # (N, A, 1)
+        return torch.cat([r.transpose(1, 2), nh], dim=2)
+
+
+class FirstReturnBackbone(nn.Module):
+    """Encoded (N, C, R, A) features → (N, A, R+1) logits: pad, U-Net 3+, crop, head."""
+
+    def __init__(self, geometry: Geometry, in_channels: int, widths: Sequence[int], cat_channels: int | None = None):
+        super().__init__()
+        self.pad = GridPad(geometry, len(widths))
+        self.unet = UNet3Plus(in_channels, widths, cat_channels)
+        self.head = FirstReturnHead(self.unet.out_channels)
+
+    def forward(self, f):
+        return self.head(self.pad.crop(self.unet(self.pad(f))))
+
+
+class FirstReturnModel(nn.Module):
+    """Single-frame model: `radar_cube` (N, D, R, A) raw → `first_return_logits` (N, A, R+1)."""
+
+    kind = "first_return"
+
+    def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
+                 cat_channels: int | None = None, descriptor_k: int = 4):
+        super().__init__()
+        self.geometry = geometry
+        self.variant = encoder
+        self.front = RadarFrontEnd(geometry, encoder, enc_channels, descriptor_k)
+        self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels)
+
+    def forward(self, radar_cube):
+        return self.backbone(self.front(radar_cube))
+
+
+class TemporalFusion(nn.Module):
+    """Causal spatial-attention fusion (eqs. 3.53–3.59): per frame s_i = conv1×1(ReLU(conv3×3
+    (C → 8))), learnable prior b_i, α = softmax over the K frames per cell, fused = Σ α_i F_i."""
+
+    def __init__(self, channels: int, frames: int = 3, hidden: int = 8):
+        super().__init__()
+        self.score = nn.Sequential(nn.Conv2d(channels, hidden, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(hidden, 1, 1))
+        self.prior = nn.Parameter(torch.zeros(frames))
+        self.frames = frames
+
+    def forward(self, feats):  # (N, K, C, R, A), oldest first
+        n, k, c, r, a = feats.shape
+        s = self.score(feats.reshape(n * k, c, r, a)).reshape(n, k, 1, r, a)
+        s = s + self.prior.view(1, k, 1, 1, 1)
+        alpha = torch.softmax(s, dim=1)
+        return (alpha * feats).sum(dim=1)
+
+    def weights(self, feats):
+        n, k, c, r, a = feats.shape
+        s = self.score(feats.reshape(n * k, c, r, a)).reshape(n, k, 1, r, a) + self.prior.view(1, k, 1, 1, 1)
+        return torch.softmax(s, dim=1)
+
+
+class TemporalEncoder(nn.Module):
+    """ONNX graph `encoder`: `radar_cube` (N, D, R, A) → `features` (N, C, R, A)."""
+
+    kind = "temporal_encoder"
+
+    def __init__(self, front: RadarFrontEnd):
+        super().__init__()
+        self.front = front
+
+    def forward(self, radar_cube):
+        return self.front(radar_cube)
+
+
+class TemporalFusionHead(nn.Module):
+    """ONNX graph `fusion_head`: `features` (N, K, C, R, A) → `first_return_logits` (N, A, R+1)."""
+
+    kind = "temporal_fusion_head"
+
+    def __init__(self, fusion: TemporalFusion, backbone: FirstReturnBackbone):
+        super().__init__()
+        self.fusion = fusion
+        self.backbone = backbone
+
+    def forward(self, features):
+        return self.backbone(self.fusion(features))
+
+
+class TemporalModel(nn.Module):
+    """Three-frame model: (N, K, D, R, A) raw, frames t−K+1 … t → (N, A, R+1). The encoder is
+    shared across frames; `encoder_graph()` / `fusion_head_graph()` are the two exported parts."""
+
+    kind = "temporal"
+
+    def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
+                 cat_channels: int | None = None, frames: int = 3):
+        super().__init__()
+        self.geometry = geometry
+        self.variant = encoder
+        self.frames = frames
+        self.front = RadarFrontEnd(geometry, encoder, enc_channels)
+        self.fusion = TemporalFusion(self.front.out_channels, frames)
+        self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels)
+
+    @classmethod
+    def from_single_frame(cls, single: FirstReturnModel, frames: int = 3) -> "TemporalModel":
+        m = cls.__new__(cls)
+        nn.Module.__init__(m)
+        m.geometry, m.variant, m.frames = single.geometry, single.variant, frames
+        m.front = single.front
+        m.fusion = TemporalFusion(single.front.out_channels, frames)
+        m.backbone = single.backbone
+        return m
+
+    def freeze_single_frame(self) -> None:
+        """Freeze encoder and backbone (thesis §3.2.3); only the fusion module trains. The
+        frozen parts are kept in eval mode (BatchNorm statistics fixed)."""
+        for p in list(self.front.parameters()) + list(self.backbone.parameters()):
+            p.requires_grad_(False)
+        self._frozen = True
+
+    def train(self, mode: bool = True):
+        super().train(mode)
+        if getattr(self, "_frozen", False):
+            self.front.eval()
+            self.backbone.eval()
+        return self
+
+    def forward(self, cubes):  # (N, K, D, R, A)
+        n, k = cubes.shape[:2]
+        f = self.front(cubes.reshape(n * k, *cubes.shape[2:]))
+        f = f.reshape(n, k, *f.shape[1:])
+        return self.backbone(self.fusion(f))
+
+    def encoder_graph(self) -> TemporalEncoder:
+        return TemporalEncoder(self.front)
+
+    def fusion_head_graph(self) -> TemporalFusionHead:
+        return TemporalFusionHead(self.fusion, self.backbone)
+
+
+# ------------------------------------------------------------------------------------------
+# PolarNet-style reference (§3.2.2)
+# ------------------------------------------------------------------------------------------
+class MapStandardise(nn.Module):
+    """log1p(x), then standardised per map over its R×A cells (eq. 3.64)."""
+
+    def forward(self, x):
+        y = torch.log1p(x.clamp_min(0))
+        mean = y.mean(dim=(2, 3), keepdim=True)
+        std = (y - mean).pow(2).mean(dim=(2, 3), keepdim=True).sqrt().clamp_min(1e-6)
+        return (y - mean) / std
+
+
+class AnisoBlock(nn.Module):
+    """5×1 range-wise then 1×5 azimuth-wise conv, each BN + ReLU."""
+
+    def __init__(self, cin: int, cout: int):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(cin, cout, (5, 1), padding=(2, 0), bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True),
+            nn.Conv2d(cout, cout, (1, 5), padding=(0, 2), bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True),
+        )
+
+    def forward(self, x):
+        return self.net(x)
+
+
+class PolarNetModel(nn.Module):
+    """`ra_max` (N, 1, R, A) raw Doppler-max magnitude → `open_logits` (N, 1, R, A).
+
+    Encoder: anisotropic blocks (5×1 then 1×5) with 2× max-pooling between levels; decoder:
+    bilinear upsampling, skip concatenation, two 3×3 convs; then a 31×1 range-wise smoothing
+    conv and a 1×1 output conv (sigmoid > 0.5 = open)."""
+
+    kind = "polarnet"
+
+    def __init__(self, geometry: Geometry, widths=(16, 32, 64, 128)):
+        super().__init__()
+        self.geometry = geometry
+        self.variant = "doppler_max"
+        self.widths = list(widths)
+        self.norm = MapStandardise()
+        self.pad = GridPad(geometry, len(widths))
+        self.enc = nn.ModuleList()
+        cin = 1
+        for w in widths:
+            self.enc.append(AnisoBlock(cin, w))
+            cin = w
+        self.dec = nn.ModuleList()
+        for i in range(len(widths) - 2, -1, -1):
+            self.dec.append(nn.Sequential(conv_bn_relu(widths[i + 1] + widths[i], widths[i]), conv_bn_relu(widths[i], widths[i])))
+        self.smooth = nn.Conv2d(widths[0], widths[0], (31, 1), padding=(15, 0))
+        self.out = nn.Conv2d(widths[0], 1, 1)
+
+    def forward(self, ra_max):
+        x = self.pad(self.norm(ra_max))
+        skips = []
+        for i, blk in enumerate(self.enc):
+            if i > 0:
+                x = F.max_pool2d(x, 2)
+            x = blk(x)
+            skips.append(x)
+        for k, blk in enumerate(self.dec):
+            skip = skips[len(self.widths) - 2 - k]
+            x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+            x = blk(torch.cat([x, skip], dim=1))
+        x = self.out(F.relu(self.smooth(x)))
+        return self.pad.crop(x)
+
+
+def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
+    """A model from a config's `model` section: {"kind": "first_return" | "temporal" |
+    "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null}."""
+    kind = cfg.get("kind", "first_return")
+    widths = tuple(cfg.get("widths", (8, 16, 32, 64, 128)))
+    if kind == "first_return":
+        return FirstReturnModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
+                                cfg.get("cat_channels"), cfg.get("descriptor_k", 4))
+    if kind == "temporal":
+        return TemporalModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
+                             cfg.get("cat_channels"), cfg.get("frames", 3))
+    if kind == "polarnet":
+        return PolarNetModel(geometry, tuple(cfg.get("widths", (16, 32, 64, 128))))
+    raise ValueError(f"unknown model kind `{kind}` (first_return, temporal, polarnet)")
+
+
+def model_input(model: nn.Module, cube: torch.Tensor) -> torch.Tensor:
+    """The graph input of a model from a batch of raw cubes ((N, D, R, A) or (N, K, D, R, A))."""
+    if isinstance(model, PolarNetModel):
+        return cube.amax(dim=1, keepdim=True)
+    return cube
+
+
+def count_params(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def math_prod(xs) -> int:
+    return int(math.prod(xs))

@@ -1,0 +1,80 @@
+import json
+
+import numpy as np
+import pytest
+
+from radar_ogm_train.data import (DatasetError, FrameDataset, Scene, find_scenes, loso_splits, mirror_frame,
+                                  protocol_split, write_synthetic_scene)
+from radar_ogm_train.geometry import Geometry
+
+
+def test_splits():
+    assert protocol_split() == {"train": [1, 3, 4, 5, 7], "val": [2], "test": [6]}
+    folds = loso_splits()
+    assert [f["test"][0] for f in folds] == [1, 2, 3, 4, 5, 6, 7]
+    for f in folds:
+        scenes = f["train"] + f["val"] + f["test"]
+        assert sorted(scenes) == list(range(1, 8)) and len(f["train"]) == 5
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float16])
+def test_scene_folder_round_trip(tmp_path, tiny, dtype):
+    p = write_synthetic_scene(tmp_path / "scene_3", tiny, 5, seed=1, dtype=dtype, number=3)
+    s = Scene(p)
+    assert s.number == 3 and s.frames == 5 and isinstance(s.cubes, np.memmap)
+    raw = np.load(p / "cubes.npy")
+    assert np.array_equal(s.cube(2), raw[2].astype(np.float32).transpose(1, 0, 2))
+    ds = FrameDataset([s], history=3)
+    assert len(ds) == 3  # t = 2, 3, 4
+    item = ds[0]
+    assert item["cube"].shape == (3, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins)
+    assert item["t"] == 2 and item["first_return"].shape == (tiny.azimuth_bins,)
+    assert find_scenes(tmp_path) == {3: p}
+
+
+def test_bad_folders_are_named_errors(tmp_path, tiny):
+    p = write_synthetic_scene(tmp_path / "scene_1", tiny, 3)
+    np.save(p / "first_return.npy", np.full((3, tiny.azimuth_bins), tiny.range_bins + 1, np.int16))
+    with pytest.raises(DatasetError, match="first_return.npy"):
+        Scene(p)
+    np.save(p / "first_return.npy", np.zeros((2, tiny.azimuth_bins), np.int16))
+    with pytest.raises(DatasetError, match="first_return.npy"):
+        Scene(p)
+    np.save(p / "first_return.npy", np.zeros((3, tiny.azimuth_bins), np.int16))
+    np.save(p / "cubes.npy", np.zeros((3, 2, 2, 2), np.float32))
+    with pytest.raises(DatasetError, match="cubes.npy"):
+        Scene(p)
+    meta = json.loads((p / "scene.json").read_text())
+    del meta["geometry"]["range_bins"]
+    (p / "scene.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="range_bins"):
+        Scene(p)
+    with pytest.raises(DatasetError, match="scene.json"):
+        Scene(tmp_path / "nothing")
+
+
+def test_mirror_is_exact_on_the_grid(tiny):
+    partner = tiny.mirror_columns()
+    sines = tiny.azimuth_sines()
+    ok = partner >= 0
+    assert np.allclose(sines[partner[ok]], -sines[ok])
+    assert ok.sum() == tiny.azimuth_bins - 1  # A = N − 2o − 1: one column has no partner
+    rng = np.random.default_rng(0)
+    cube = rng.random((tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins)).astype(np.float32)
+    fr = rng.integers(0, tiny.range_bins + 1, tiny.azimuth_bins)
+    mask = tiny.valid_mask()
+    c, f, m = mirror_frame(cube, fr, mask, partner)
+    for i in range(tiny.azimuth_bins):
+        if partner[i] >= 0:
+            assert np.array_equal(c[..., i], cube[..., partner[i]]) and f[i] == fr[partner[i]]
+            assert np.array_equal(m[:, i], mask[:, partner[i]])
+        else:
+            assert not m[:, i].any()
+    c2, f2, m2 = mirror_frame(c, f, m, partner)  # mirroring twice restores every kept column
+    keep = m2.any(0)
+    assert np.array_equal(c2[..., keep], cube[..., keep]) and np.array_equal(f2[keep], fr[keep])
+
+
+def test_radelft_and_compact_style_geometries_mirror():
+    g = Geometry.radelft()
+    assert (g.mirror_columns() >= 0).sum() == 239

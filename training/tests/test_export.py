@@ -1,0 +1,64 @@
+import json
+
+import numpy as np
+import onnx
+import pytest
+import torch
+
+from radar_ogm_train.export import MAX_IR, check_parity, export_trained, onnxruntime_output, read_metadata
+from radar_ogm_train.models import FirstReturnModel, PolarNetModel, TemporalModel
+
+
+def randomise_bn(model):
+    """Non-trivial BatchNorm statistics, so the eval-mode graph is really exercised."""
+    g = torch.Generator().manual_seed(7)
+    for m in model.modules():
+        if isinstance(m, (torch.nn.BatchNorm2d, torch.nn.BatchNorm3d)):
+            m.running_mean.copy_(torch.randn(m.running_mean.shape, generator=g) * 0.1)
+            m.running_var.copy_(torch.rand(m.running_var.shape, generator=g) + 0.5)
+    return model
+
+
+@pytest.mark.parametrize("which", ["dse", "doppler_max", "descriptor", "polarnet", "temporal"])
+def test_export_round_trip(tmp_path, tiny2, which):
+    torch.manual_seed(0)
+    if which == "polarnet":
+        model = PolarNetModel(tiny2, widths=(4, 8, 8))
+    elif which == "temporal":
+        model = TemporalModel(tiny2, "dse", widths=(4, 8))
+    else:
+        model = FirstReturnModel(tiny2, which, widths=(4, 8, 8))
+    model = randomise_bn(model).eval()
+    paths = export_trained(model, tmp_path, which, tiny2, {"seed": 0, "command": "test"}, {"note": "test"})
+    assert len(paths) == (2 if which == "temporal" else 1)
+    for p in paths:
+        assert check_parity(p, atol=1e-4) <= 1e-4
+        m = onnx.load(str(p))
+        assert m.ir_version <= MAX_IR
+        assert all(o.version <= 21 for o in m.opset_import if o.domain in ("", "ai.onnx"))
+        meta = read_metadata(p)
+        assert meta["radar_ogm.geometry"]["range_bins"] == tiny2.range_bins
+        assert meta["radar_ogm.kind"] in ("first_return", "polarnet", "temporal_encoder", "temporal_fusion_head")
+        assert meta["radar_ogm.version"] == "1" and meta["radar_ogm.training"]["seed"] == 0
+        card = json.loads(p.with_suffix(".card.json").read_text())
+        assert card["kind"] == meta["radar_ogm.kind"] and card["note"] == "test"
+        # dynamic batch axis: batch 3 runs and matches PyTorch
+        x = np.load(str(p.with_suffix("")) + ".parity_input.npy")
+        x3 = np.concatenate([x, x * 0.5, x * 2.0])
+        graph = {"temporal_encoder": model.encoder_graph() if which == "temporal" else None,
+                 "temporal_fusion_head": model.fusion_head_graph() if which == "temporal" else None}.get(
+            meta["radar_ogm.kind"]) or model
+        with torch.no_grad():
+            ref = graph.eval()(torch.from_numpy(x3)).numpy()
+        assert np.max(np.abs(onnxruntime_output(p, x3) - ref)) <= 1e-4
+
+
+def test_names_follow_the_contract(tmp_path, tiny):
+    model = FirstReturnModel(tiny, "dse", widths=(4, 8)).eval()
+    (p,) = export_trained(model, tmp_path, "m", tiny, {})
+    m = onnx.load(str(p))
+    assert [i.name for i in m.graph.input] == ["radar_cube"]
+    assert [o.name for o in m.graph.output] == ["first_return_logits"]
+    dims = m.graph.input[0].type.tensor_type.shape.dim
+    assert dims[0].dim_param == "N" and [d.dim_value for d in dims[1:]] == [tiny.doppler_bins, tiny.range_bins,
+                                                                              tiny.azimuth_bins]

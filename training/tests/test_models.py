@@ -1,0 +1,72 @@
+import pytest
+import torch
+
+from radar_ogm_train.complexity import count_macs, count_params
+from radar_ogm_train.models import (ENCODERS, DopplerSpectrumEncoder, FirstReturnModel, PolarNetModel, TemporalModel,
+                                    padded_shape)
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+@pytest.mark.parametrize("geo", ["tiny", "tiny2"])
+def test_first_return_output_shape(encoder, geo, request):
+    g = request.getfixturevalue(geo)
+    m = FirstReturnModel(g, encoder, widths=(4, 8, 8)).eval()
+    x = torch.rand(2, g.doppler_bins, g.range_bins, g.azimuth_bins)
+    assert m(x).shape == (2, g.azimuth_bins, g.range_bins + 1)
+
+
+@pytest.mark.parametrize("geo", ["tiny", "tiny2"])
+def test_polarnet_and_temporal_shapes(geo, request):
+    g = request.getfixturevalue(geo)
+    p = PolarNetModel(g, widths=(4, 8, 8)).eval()
+    assert p(torch.rand(2, 1, g.range_bins, g.azimuth_bins)).shape == (2, 1, g.range_bins, g.azimuth_bins)
+    t = TemporalModel(g, "dse", widths=(4, 8)).eval()
+    x = torch.rand(2, 3, g.doppler_bins, g.range_bins, g.azimuth_bins)
+    assert t(x).shape == (2, g.azimuth_bins, g.range_bins + 1)
+    feats = t.encoder_graph()(x[:, 0])
+    assert feats.shape == (2, 16, g.range_bins, g.azimuth_bins)
+    assert t.fusion_head_graph()(torch.stack([feats] * 3, 1)).shape == (2, g.azimuth_bins, g.range_bins + 1)
+
+
+def test_temporal_split_graphs_equal_the_whole_model(tiny):
+    torch.manual_seed(0)
+    t = TemporalModel(tiny, "dse", widths=(4, 8)).eval()
+    x = torch.rand(1, 3, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins)
+    feats = torch.stack([t.encoder_graph()(x[:, i]) for i in range(3)], 1)
+    assert torch.allclose(t.fusion_head_graph()(feats), t(x), atol=1e-5)
+
+
+def test_padding_reaches_a_multiple_and_the_radelft_grid():
+    from radar_ogm_train.geometry import Geometry
+
+    assert padded_shape(Geometry.radelft(), 5)[:2] == (512, 256)  # thesis §3.1.3
+    r, a, *_ = padded_shape(Geometry.tiny(13, 8, 10), 3)
+    assert r % 4 == 0 and a % 4 == 0 and r >= 13 and a >= 10
+
+
+def test_dse_keeps_cells_independent(tiny):
+    torch.manual_seed(0)
+    enc = DopplerSpectrumEncoder(tiny.doppler_bins).eval()
+    x = torch.rand(1, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins)
+    y = enc(x)
+    x2 = x.clone()
+    x2[0, :, 5, 7] = torch.rand(tiny.doppler_bins) * 10
+    y2 = enc(x2)
+    changed = (y2 - y).abs().amax(dim=1)[0] > 0
+    assert changed[5, 7], "the perturbed cell changes"
+    changed[5, 7] = False
+    assert not changed.any(), "no other cell changes"
+
+
+def test_dse_doppler_reduction_matches_thesis():
+    enc = DopplerSpectrumEncoder(128).eval()
+    x = torch.rand(1, 128, 2, 3)
+    inner = enc.branches[0].c2(enc.branches[0].b1(enc.branches[0].c1(x.unsqueeze(1))))
+    assert inner.shape[2] == 8  # 128 → 32 → 8 (eq. 3.23)
+    assert enc(x).shape == (1, 16, 2, 3)
+
+
+def test_complexity_counter_on_a_known_layer():
+    conv = torch.nn.Conv2d(3, 5, 3, padding=1)
+    assert count_macs(conv, torch.rand(1, 3, 4, 6)) == 5 * 4 * 6 * 3 * 9
+    assert count_params(conv) == 5 * 3 * 9 + 5

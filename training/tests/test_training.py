@@ -1,0 +1,113 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from radar_ogm_train.data import write_synthetic_scene
+from radar_ogm_train.train import Trainer, load_config
+
+PKG = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    from radar_ogm_train.geometry import Geometry
+
+    g = Geometry.tiny(16, 8, 16)
+    root = tmp_path_factory.mktemp("data")
+    for n in range(1, 8):
+        write_synthetic_scene(root / f"scene_{n}", g, 8, seed=n, number=n, dtype=np.float16 if n % 2 else np.float32)
+    return root
+
+
+def tiny_cfg(**kw):
+    cfg = load_config(None, {"name": "t", "batch_size": 4, "epochs": 1, "steps_per_epoch": 20, "threads": 1,
+                             "optimizer": {"kind": "adam", "lr": 1e-2, "weight_decay": 0.0}})
+    cfg["model"] = {"kind": "first_return", "encoder": "dse", "widths": [4, 8]}
+    cfg.update(kw)
+    return cfg
+
+
+def test_twenty_steps_lower_the_loss(dataset, tmp_path):
+    tr = Trainer(tiny_cfg(), dataset, tmp_path, quiet=True)
+    fixed = next(iter(torch.utils.data.DataLoader(tr.train_set, batch_size=8, shuffle=False,
+                                                  collate_fn=__import__("radar_ogm_train.train").train.collate)))
+
+    def loss_on_fixed():
+        tr.model.eval()
+        with torch.no_grad():
+            return float(tr.loss_of(tr.model(fixed["cube"]), fixed))
+
+    before = loss_on_fixed()
+    tr.fit()
+    after = loss_on_fixed()
+    assert after < 0.7 * before, (before, after)
+    log = [json.loads(l) for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert log[0]["epoch"] == 0 and "val_miou" in log[0] and (tmp_path / "curves.png").stat().st_size > 1000
+
+
+def test_checkpoint_resume_continues_identically(dataset, tmp_path):
+    cfg = tiny_cfg(epochs=2, steps_per_epoch=3, mirror_p=0.0)
+    a = Trainer(cfg, dataset, tmp_path / "a", quiet=True)
+    a.fit()
+    b1 = Trainer(dict(cfg, epochs=1), dataset, tmp_path / "b", quiet=True)
+    b1.fit()
+    b2 = Trainer(cfg, dataset, tmp_path / "b", quiet=True)
+    assert b2.resume() and b2.epoch == 1
+    b2.fit()
+    for (k, va), vb in zip(a.model.state_dict().items(), b2.model.state_dict().values()):
+        assert torch.allclose(va.float(), vb.float(), atol=1e-6), k
+
+
+@pytest.mark.parametrize("kind", ["polarnet", "temporal"])
+def test_other_models_train(dataset, tmp_path, kind):
+    if kind == "polarnet":
+        cfg = tiny_cfg(steps_per_epoch=3)
+        cfg["model"] = {"kind": "polarnet", "widths": [4, 8]}
+        cfg["optimizer"] = None  # the PolarNet default: AdamW 1e-3, weight decay 1e-4
+        tr = Trainer(cfg, dataset, tmp_path, quiet=True)
+        assert isinstance(tr.opt, torch.optim.AdamW) and tr.monitor == "val_miou"
+        assert tr.opt.param_groups[0]["lr"] == 1e-3 and tr.opt.param_groups[0]["weight_decay"] == 1e-4
+        tr.fit()
+        return
+    single = Trainer(tiny_cfg(steps_per_epoch=2), dataset, tmp_path / "single", quiet=True)
+    single.fit()
+    cfg = tiny_cfg(steps_per_epoch=3, init_from=str(tmp_path / "single" / "best.pt"))
+    cfg["model"] = {"kind": "temporal", "encoder": "dse", "widths": [4, 8], "frames": 3}
+    tr = Trainer(cfg, dataset, tmp_path / "temporal", quiet=True)
+    frozen = {k: v.clone() for k, v in tr.model.state_dict().items() if not k.startswith("fusion")}
+    trainable = [n for n, p in tr.model.named_parameters() if p.requires_grad]
+    assert trainable and all(n.startswith("fusion") for n in trainable)
+    tr.fit()
+    for k, v in tr.model.state_dict().items():
+        if k in frozen:
+            assert torch.equal(v, frozen[k]), f"{k} changed although frozen"
+
+
+def test_torchrun_gloo_two_ranks_agree(dataset, tmp_path):
+    cfg = tiny_cfg(steps_per_epoch=2, epochs=1)
+    (tmp_path / "cfg.json").write_text(json.dumps(cfg))
+    script = tmp_path / "ddp_check.py"
+    script.write_text(
+        "import sys, torch, torch.distributed as dist\n"
+        "from radar_ogm_train.train import Trainer, load_config, setup_distributed\n"
+        "setup_distributed('cpu')\n"
+        f"tr = Trainer(load_config({str(tmp_path / 'cfg.json')!r}), {str(dataset)!r}, {str(tmp_path / 'out')!r}, quiet=True)\n"
+        "tr.fit()\n"
+        "v = torch.nn.utils.parameters_to_vector(tr.model.parameters()).detach()\n"
+        "torch.save(v, sys.argv[1] + f'/params_{dist.get_rank()}.pt')\n"
+        "dist.destroy_process_group()\n")
+    env = dict(os.environ, PYTHONPATH=str(PKG), OMP_NUM_THREADS="1")
+    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port",
+                        "29517", str(script), str(tmp_path)], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    p0, p1 = torch.load(tmp_path / "params_0.pt"), torch.load(tmp_path / "params_1.pt")
+    init = Trainer(cfg, dataset, tmp_path / "init", quiet=True)
+    v0 = torch.nn.utils.parameters_to_vector(init.model.parameters()).detach()
+    assert torch.equal(p0, p1), "both ranks hold the same parameters after the steps"
+    assert not torch.allclose(p0, v0), "the steps changed the parameters"
