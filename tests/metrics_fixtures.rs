@@ -7,12 +7,12 @@
 //! running pytest).
 
 use ndarray::Array2;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use radar_ogm::geometry::{AzimuthSector, GeometrySpec};
 use radar_ogm::grid::{CellState, ThreeStateGrid};
 use radar_ogm::metrics::{Evaluator, SequenceMetrics};
 use radar_ogm::{FirstReturn, PolarGeometry, ValidMask};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
 const R: usize = 20;

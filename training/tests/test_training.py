@@ -111,3 +111,21 @@ def test_torchrun_gloo_two_ranks_agree(dataset, tmp_path):
     v0 = torch.nn.utils.parameters_to_vector(init.model.parameters()).detach()
     assert torch.equal(p0, p1), "both ranks hold the same parameters after the steps"
     assert not torch.allclose(p0, v0), "the steps changed the parameters"
+
+
+def test_evaluate_reports_model_shuffled_and_prior(dataset, tmp_path):
+    from radar_ogm_train import evaluate
+    from radar_ogm_train.data import Scene, find_scenes
+
+    tr = Trainer(tiny_cfg(steps_per_epoch=2), dataset, tmp_path, quiet=True)
+    tr.fit()
+    assert evaluate.main(["--checkpoint", str(tmp_path / "best.pt"), "--data", str(dataset), "--out",
+                          str(tmp_path / "eval.json")]) == 0
+    rows = json.loads((tmp_path / "eval.json").read_text())["rows"]
+    assert set(rows) == {"model", "shuffled_input", "prior"} and all(r["frames"] == 8 for r in rows.values())
+    train = [Scene(p) for n, p in find_scenes(dataset).items() if n in (1, 3, 4, 5, 7)]
+    prior = evaluate.column_prior(train)
+    t = np.concatenate([s.first_return for s in train])
+    for a in range(t.shape[1]):  # the prior minimises the training MAE of its column
+        costs = [np.abs(t[:, a] - k).sum() for k in range(17)]
+        assert costs[prior[a]] == min(costs)
