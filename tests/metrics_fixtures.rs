@@ -48,9 +48,13 @@ fn states() -> [CellState; 3] {
     [CellState::Free, CellState::Occupied, CellState::Unknown]
 }
 
+/// One fixture frame: predicted first return, target first return, and optionally the grid the
+/// prediction claims (otherwise its hard rendering).
+type FixtureFrame = (Vec<usize>, Vec<usize>, Option<Array2<CellState>>);
+
 /// Frames: random, perfect, all no-hit on both sides (unfree absent), all-at-zero (free
 /// absent) and random claimed grids that are not the hard rendering of the first return.
-fn frames(rng: &mut ChaCha8Rng) -> Vec<(Vec<usize>, Vec<usize>, Option<Array2<CellState>>)> {
+fn frames(rng: &mut ChaCha8Rng) -> Vec<FixtureFrame> {
     let mut out = Vec::new();
     let random_fr = |rng: &mut ChaCha8Rng| -> Vec<usize> {
         (0..A).map(|_| if rng.gen_bool(0.2) { R } else { rng.gen_range(0..R) }).collect()

@@ -5,7 +5,7 @@
 
 `--data` takes the geometry from the first scene folder; `--fullsize` uses the `radelft`
 geometry (500×128×240) for `configs/radelft_*.json`, runs one training step on random data,
-exports to ONNX in a temporary folder, checks onnxruntime against PyTorch and prints the
+(batch 1) exports to ONNX in a temporary folder, checks onnxruntime against PyTorch and prints the
 counts next to the thesis' (proposed 6.5 M / 125.3 GMACs; PolarNet 1.2 M / 16.4 GMACs).
 Training-step timing: random raw cubes, the config's loss and optimiser, after one warm-up step.
 """
@@ -88,6 +88,7 @@ def fullsize(steps: int) -> list[dict]:
     for name in ("radelft_first_return", "radelft_polarnet", "radelft_temporal"):
         cfg = load_config(str(CONFIGS / f"{name}.json"))
         cfg["init_from"] = None
+        cfg["batch_size"] = 1  # a full-size DSE batch of 4 needs > 15 GB on the CPU
         row = profile(cfg, g, steps)
         kind = cfg["model"]["kind"]
         model = build_model(cfg["model"], g).eval()
