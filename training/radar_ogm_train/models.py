@@ -334,10 +334,15 @@ class TemporalFusion(nn.Module):
     """Causal spatial-attention fusion (eqs. 3.53–3.59): per frame s_i = conv1×1(ReLU(conv3×3
     (C → 8))), learnable prior b_i, α = softmax over the K frames per cell, fused = Σ α_i F_i."""
 
-    def __init__(self, channels: int, frames: int = 3, hidden: int = 8):
+    def __init__(self, channels: int, frames: int = 3, hidden: int = 8, current_prior: float = 4.0):
         super().__init__()
         self.score = nn.Sequential(nn.Conv2d(channels, hidden, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(hidden, 1, 1))
-        self.prior = nn.Parameter(torch.zeros(frames))
+        # Initial priors favour the current frame (α_t ≈ 0.96 while the scores are small), so
+        # fusion starts from the single-frame model it is initialised from and learns how much
+        # history to mix in (the thesis does not give the initial values).
+        init = torch.zeros(frames)
+        init[-1] = current_prior
+        self.prior = nn.Parameter(init)
         self.frames = frames
 
     def forward(self, feats):  # (N, K, C, R, A), oldest first

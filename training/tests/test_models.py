@@ -70,3 +70,14 @@ def test_complexity_counter_on_a_known_layer():
     conv = torch.nn.Conv2d(3, 5, 3, padding=1)
     assert count_macs(conv, torch.rand(1, 3, 4, 6)) == 5 * 4 * 6 * 3 * 9
     assert count_params(conv) == 5 * 3 * 9 + 5
+
+
+def test_temporal_from_single_frame_equals_it_on_a_static_scene(tiny):
+    torch.manual_seed(0)
+    single = FirstReturnModel(tiny, "dse", widths=(4, 8)).eval()
+    t = TemporalModel.from_single_frame(single).eval()
+    x = torch.rand(2, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins)
+    assert torch.allclose(t(torch.stack([x] * 3, 1)), single(x), atol=1e-5)  # Σ α_i = 1
+    with torch.no_grad():
+        w = t.fusion.weights(torch.rand(1, 3, 16, tiny.range_bins, tiny.azimuth_bins))
+    assert torch.allclose(w.sum(1), torch.ones_like(w.sum(1)), atol=1e-6) and float(w[:, -1].mean()) > 0.8

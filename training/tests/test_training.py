@@ -103,8 +103,13 @@ def test_torchrun_gloo_two_ranks_agree(dataset, tmp_path):
         "torch.save(v, sys.argv[1] + f'/params_{dist.get_rank()}.pt')\n"
         "dist.destroy_process_group()\n")
     env = dict(os.environ, PYTHONPATH=str(PKG), OMP_NUM_THREADS="1")
-    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port",
-                        "29517", str(script), str(tmp_path)], env=env, capture_output=True, text=True, timeout=300)
+    import socket
+
+    with socket.socket() as sock:  # a free local port for the rendezvous
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_addr",
+                        "127.0.0.1", "--master_port", str(port), str(script), str(tmp_path)], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     p0, p1 = torch.load(tmp_path / "params_0.pt"), torch.load(tmp_path / "params_1.pt")
     init = Trainer(cfg, dataset, tmp_path / "init", quiet=True)
