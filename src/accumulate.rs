@@ -60,12 +60,7 @@ impl LogOddsBounds {
 
     /// Error unless both are finite and min ≤ max.
     pub fn validate(&self) -> Result<()> {
-        if !(self.min.is_finite() && self.max.is_finite() && self.min <= self.max) {
-            return Err(Error::config(
-                "log_odds_bounds",
-                format!("need finite min ≤ max, got {} / {}", self.min, self.max),
-            ));
-        }
+        crate::check::ordered("log_odds_bounds", self.min, self.max, false)?;
         Ok(())
     }
 }
@@ -100,7 +95,7 @@ impl LogOddsAccumulator {
     /// An accumulator of the last `frames` (K ≥ 1) grids over `geometry`, clamped to `bounds`.
     pub fn new(geometry: &PolarGeometry, frames: usize, bounds: LogOddsBounds) -> Result<Self> {
         if frames == 0 {
-            return Err(Error::config("frames", "the accumulator needs at least one frame"));
+            return Err(Error::params("frames", "the accumulator needs at least one frame"));
         }
         bounds.validate()?;
         Ok(LogOddsAccumulator {

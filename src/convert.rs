@@ -43,7 +43,7 @@ impl StateThresholds {
             || !(0.0..=1.0).contains(&self.occupied_above)
             || self.free_below > self.occupied_above
         {
-            return Err(Error::config(
+            return Err(Error::params(
                 "thresholds",
                 format!("need 0 ≤ free_below ≤ occupied_above ≤ 1, got {} / {}", self.free_below, self.occupied_above),
             ));

@@ -63,8 +63,9 @@ pub fn row_to_pose(row: &[f64], what: &str) -> Result<Isometry3<f64>> {
     Ok(Isometry3::from_parts(Translation3::new(row[0], row[1], row[2]), UnitQuaternion::from_quaternion(q)))
 }
 
-/// `scene.json`.
+/// `scene.json` (unknown fields are refused, like every JSON we read).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SceneMeta {
     /// Format version ([`FORMAT_VERSION`]).
     pub version: u32,
@@ -595,5 +596,15 @@ mod tests {
     #[test]
     fn bad_folder_is_a_typed_error() {
         assert!(matches!(SceneReader::open("/nonexistent/scene"), Err(Error::Io { .. })));
+    }
+
+    #[test]
+    fn scene_json_with_an_unknown_field_is_refused() {
+        let meta = SceneMeta::new("s", PolarGeometry::compact(), 3);
+        let mut json = serde_json::to_value(&meta).unwrap();
+        assert_eq!(serde_json::from_value::<SceneMeta>(json.clone()).unwrap(), meta);
+        json["frame_count"] = 3.into();
+        let e = serde_json::from_value::<SceneMeta>(json).unwrap_err().to_string();
+        assert!(e.contains("unknown field `frame_count`"), "{e}");
     }
 }

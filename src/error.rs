@@ -55,9 +55,10 @@ pub enum Error {
         /// The offending value.
         value: f64,
     },
-    /// A configuration field is invalid.
-    #[error("invalid configuration `{field}`: {reason}")]
-    InvalidConfig {
+    /// A parameter or configuration field is invalid (checked once, at construction; see
+    /// [`crate::check`]).
+    #[error("invalid parameter `{field}`: {reason}")]
+    InvalidParams {
         /// Dotted path of the field (e.g. `"sensor.range_crop.len"`).
         field: String,
         /// Why it is invalid.
@@ -144,9 +145,9 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for [`Error::InvalidConfig`].
-    pub fn config(field: impl Into<String>, reason: impl Into<String>) -> Self {
-        Error::InvalidConfig { field: field.into(), reason: reason.into() }
+    /// Shorthand for [`Error::InvalidParams`].
+    pub fn params(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidParams { field: field.into(), reason: reason.into() }
     }
 
     /// Shorthand for [`Error::Shape`].

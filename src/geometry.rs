@@ -13,14 +13,24 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::check;
 use crate::error::{Error, Result};
 
 /// Speed of light used by the chain, m/s. The RaDelft devkit uses 3e8 (module_param.m), and
 /// its range cell 0.100438 m follows from it.
 pub const SPEED_OF_LIGHT: f64 = 3.0e8;
 
+/// Largest FFT size and largest bin count per axis a configuration may ask for (2^16): far above
+/// any automotive radar (RaDelft's largest FFT is 512), far below what would exhaust memory.
+pub const MAX_FFT_SIZE: usize = 1 << 16;
+
+/// Largest number of cube cells (R·D·A) or ADC samples per frame a configuration may imply
+/// (2^28, 1 GiB of f32): refuses configurations that would need unbounded memory or work.
+pub const MAX_CELLS: usize = 1 << 28;
+
 /// A contiguous run of FFT bins kept by a crop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BinCrop {
     /// First kept bin (0-based; for the azimuth crop, in the fftshifted order).
     pub start: usize,
@@ -30,6 +40,7 @@ pub struct BinCrop {
 
 /// Zero padding the networks add around the physical grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 pub struct Padding {
     /// Range bins appended at the far end.
     pub range_far: usize,
@@ -40,6 +51,7 @@ pub struct Padding {
 /// An azimuth sector excluded from supervision and metrics (e.g. occluded by the radar mount).
 /// Degrees, θ positive to the left; `min_deg < max_deg`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AzimuthSector {
     /// Lower bound, degrees.
     pub min_deg: f64,
@@ -61,6 +73,7 @@ impl AzimuthSector {
 /// array order) sits at horizontal position `tx_azimuth[tx] + rx_azimuth[rx]` and vertical
 /// position `tx_elevation[tx] + rx_elevation[rx]`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VirtualArray {
     /// Horizontal position of each TX slot.
     pub tx_azimuth: Vec<i32>,
@@ -101,16 +114,16 @@ impl VirtualArray {
 
     fn validate(&self) -> Result<()> {
         if self.tx_azimuth.is_empty() || self.rx_azimuth.is_empty() {
-            return Err(Error::config("virtual_array", "needs at least one TX and one RX"));
+            return Err(Error::params("virtual_array", "needs at least one TX and one RX"));
         }
         if self.tx_elevation.len() != self.tx_azimuth.len() {
-            return Err(Error::config(
+            return Err(Error::params(
                 "virtual_array.tx_elevation",
                 format!("has {} entries, tx_azimuth has {}", self.tx_elevation.len(), self.tx_azimuth.len()),
             ));
         }
         if self.rx_elevation.len() != self.rx_azimuth.len() {
-            return Err(Error::config(
+            return Err(Error::params(
                 "virtual_array.rx_elevation",
                 format!("has {} entries, rx_azimuth has {}", self.rx_elevation.len(), self.rx_azimuth.len()),
             ));
@@ -131,11 +144,11 @@ impl VirtualArray {
             }
         }
         let Some((&first, _)) = by_position.iter().next() else {
-            return Err(Error::config("virtual_array", "no virtual channel on elevation row 0"));
+            return Err(Error::params("virtual_array", "no virtual channel on elevation row 0"));
         };
         for (k, (&pos, _)) in by_position.iter().enumerate() {
             if pos != first + k as i32 {
-                return Err(Error::config(
+                return Err(Error::params(
                     "virtual_array",
                     format!("azimuth row 0 has a gap: position {} is missing", first + k as i32),
                 ));
@@ -172,6 +185,7 @@ impl VirtualArray {
 /// azimuth θ gives virtual channel (TX slot s, RX k) at horizontal position p, chirp loop l and
 /// sample n the phase 2π·[S·(2R/c)·n/f_s + (2v/λ)·(N_tx·l + s)·T_c − d·p·sin θ].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SensorConfig {
     /// Sensor name; becomes the geometry name (`"radelft"`, `"compact"`, …).
     pub name: String,
@@ -287,7 +301,7 @@ impl SensorConfig {
         match name {
             "radelft" => Ok(Self::radelft()),
             "compact" => Ok(Self::compact()),
-            other => Err(Error::config("sensor", format!("unknown sensor `{other}` (known: radelft, compact)"))),
+            other => Err(Error::params("sensor", format!("unknown sensor `{other}` (known: radelft, compact)"))),
         }
     }
 
@@ -330,9 +344,7 @@ impl SensorConfig {
             ("element_spacing_wavelengths", self.element_spacing_wavelengths),
         ];
         for (field, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::config(field, format!("must be finite and > 0, got {v}")));
-            }
+            check::positive(field, v)?;
         }
         let sizes = [
             ("samples_per_chirp", self.samples_per_chirp),
@@ -340,52 +352,38 @@ impl SensorConfig {
             ("range_fft_size", self.range_fft_size),
             ("doppler_fft_size", self.doppler_fft_size),
             ("azimuth_fft_size", self.azimuth_fft_size),
-            ("range_crop.len", self.range_crop.len),
-            ("azimuth_crop.len", self.azimuth_crop.len),
         ];
         for (field, v) in sizes {
-            if v == 0 {
-                return Err(Error::config(field, "must be > 0"));
-            }
+            check::int_in_range(field, v, 1, MAX_FFT_SIZE)?;
         }
         if self.range_fft_size < self.samples_per_chirp {
-            return Err(Error::config(
+            return Err(Error::params(
                 "range_fft_size",
                 format!("{} is smaller than samples_per_chirp {}", self.range_fft_size, self.samples_per_chirp),
             ));
         }
         if self.doppler_fft_size < self.chirp_loops {
-            return Err(Error::config(
+            return Err(Error::params(
                 "doppler_fft_size",
                 format!("{} is smaller than chirp_loops {}", self.doppler_fft_size, self.chirp_loops),
             ));
         }
-        if self.range_crop.start + self.range_crop.len > self.range_fft_size {
-            return Err(Error::config(
-                "range_crop",
-                format!(
-                    "bins {}..{} exceed the range FFT size {}",
-                    self.range_crop.start,
-                    self.range_crop.start + self.range_crop.len,
-                    self.range_fft_size
-                ),
-            ));
-        }
-        if self.azimuth_crop.start + self.azimuth_crop.len > self.azimuth_fft_size {
-            return Err(Error::config(
-                "azimuth_crop",
-                format!(
-                    "bins {}..{} exceed the azimuth FFT size {}",
-                    self.azimuth_crop.start,
-                    self.azimuth_crop.start + self.azimuth_crop.len,
-                    self.azimuth_fft_size
-                ),
-            ));
-        }
+        check::crop("range_crop", self.range_crop.start, self.range_crop.len, self.range_fft_size)?;
+        check::crop("azimuth_crop", self.azimuth_crop.start, self.azimuth_crop.len, self.azimuth_fft_size)?;
+        let cube = check::checked_product(
+            "range_crop.len × doppler_fft_size × azimuth_crop.len",
+            &[self.range_crop.len, self.doppler_fft_size, self.azimuth_crop.len],
+        )?;
+        check::at_most("range_crop.len × doppler_fft_size × azimuth_crop.len", cube, MAX_CELLS, "cube cells")?;
         self.virtual_array.validate()?;
+        let adc = check::checked_product(
+            "samples_per_chirp × chirp_loops × virtual channels",
+            &[self.samples_per_chirp, self.chirp_loops, self.virtual_channels()],
+        )?;
+        check::at_most("samples_per_chirp × chirp_loops × virtual channels", adc, MAX_CELLS, "ADC samples")?;
         let ula = self.virtual_array.azimuth_only_channels()?.len();
         if ula > self.azimuth_fft_size {
-            return Err(Error::config(
+            return Err(Error::params(
                 "azimuth_fft_size",
                 format!("{} is smaller than the {ula}-element azimuth ULA", self.azimuth_fft_size),
             ));
@@ -395,19 +393,14 @@ impl SensorConfig {
         for i in [0usize, self.azimuth_crop.len - 1] {
             let s = (half - self.azimuth_crop.start as f64 - i as f64) / (n * self.element_spacing_wavelengths);
             if s.abs() >= 1.0 {
-                return Err(Error::config(
+                return Err(Error::params(
                     "azimuth_crop",
                     format!("column {i} has |sin θ| = {s:.4} ≥ 1 (beyond the visible region)"),
                 ));
             }
         }
         for (k, s) in self.excluded_sectors.iter().enumerate() {
-            if !(s.min_deg.is_finite() && s.max_deg.is_finite() && s.min_deg < s.max_deg) {
-                return Err(Error::config(
-                    format!("excluded_sectors[{k}]"),
-                    format!("needs finite min_deg < max_deg, got {} … {}", s.min_deg, s.max_deg),
-                ));
-            }
+            check::ordered(&format!("excluded_sectors[{k}]"), s.min_deg, s.max_deg, true)?;
         }
         Ok(())
     }
@@ -434,6 +427,7 @@ impl SensorConfig {
 
 /// The parameters that define a [`PolarGeometry`] (what is serialised).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GeometrySpec {
     /// Geometry name.
     pub name: String,
@@ -462,16 +456,38 @@ pub struct GeometrySpec {
 }
 
 /// JSON form of a geometry: the spec plus the derived bin centres, for independent tools.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize)]
 struct GeometryRepr {
     #[serde(flatten)]
     spec: GeometrySpec,
-    #[serde(default, skip_deserializing)]
     range_centres_m: Vec<f64>,
-    #[serde(default, skip_deserializing)]
     azimuth_centres_rad: Vec<f64>,
-    #[serde(default, skip_deserializing)]
     doppler_velocities_mps: Vec<f64>,
+}
+
+/// What a geometry is read from: the spec's fields (unknown fields refused; `flatten` would
+/// silently accept them) and, optionally, the derived centres we write, which are recomputed.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GeometryIn {
+    name: String,
+    range_bins: usize,
+    range_bin_m: f64,
+    range_offset_bins: usize,
+    doppler_bins: usize,
+    doppler_bin_mps: f64,
+    azimuth_bins: usize,
+    azimuth_fft_size: usize,
+    azimuth_offset_bins: usize,
+    element_spacing_wavelengths: f64,
+    padding: Padding,
+    excluded_sectors: Vec<AzimuthSector>,
+    #[serde(default, rename = "range_centres_m")]
+    _range_centres_m: serde::de::IgnoredAny,
+    #[serde(default, rename = "azimuth_centres_rad")]
+    _azimuth_centres_rad: serde::de::IgnoredAny,
+    #[serde(default, rename = "doppler_velocities_mps")]
+    _doppler_velocities_mps: serde::de::IgnoredAny,
 }
 
 /// One sensor's polar grid: range-bin centres, non-uniform azimuth-bin centres, Doppler-bin
@@ -480,7 +496,7 @@ struct GeometryRepr {
 /// Grids over this geometry are (R, A) arrays, range rows, azimuth columns. All look-ups are
 /// O(1): the azimuth mapping is inverted through the arcsine, never scanned.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "GeometryRepr", into = "GeometryRepr")]
+#[serde(try_from = "GeometryIn", into = "GeometryRepr")]
 pub struct PolarGeometry {
     spec: GeometrySpec,
     range_centres: Vec<f64>,
@@ -490,10 +506,23 @@ pub struct PolarGeometry {
     valid_columns: Vec<bool>,
 }
 
-impl TryFrom<GeometryRepr> for PolarGeometry {
+impl TryFrom<GeometryIn> for PolarGeometry {
     type Error = Error;
-    fn try_from(r: GeometryRepr) -> Result<Self> {
-        PolarGeometry::from_spec(r.spec)
+    fn try_from(r: GeometryIn) -> Result<Self> {
+        PolarGeometry::from_spec(GeometrySpec {
+            name: r.name,
+            range_bins: r.range_bins,
+            range_bin_m: r.range_bin_m,
+            range_offset_bins: r.range_offset_bins,
+            doppler_bins: r.doppler_bins,
+            doppler_bin_mps: r.doppler_bin_mps,
+            azimuth_bins: r.azimuth_bins,
+            azimuth_fft_size: r.azimuth_fft_size,
+            azimuth_offset_bins: r.azimuth_offset_bins,
+            element_spacing_wavelengths: r.element_spacing_wavelengths,
+            padding: r.padding,
+            excluded_sectors: r.excluded_sectors,
+        })
     }
 }
 
@@ -511,20 +540,22 @@ impl From<PolarGeometry> for GeometryRepr {
 impl PolarGeometry {
     /// Build a geometry from its parameters, validating them.
     pub fn from_spec(spec: GeometrySpec) -> Result<Self> {
-        if spec.range_bins == 0 || spec.azimuth_bins == 0 || spec.doppler_bins == 0 {
-            return Err(Error::config("geometry", "range, Doppler and azimuth bin counts must be > 0"));
-        }
-        if !(spec.range_bin_m.is_finite() && spec.range_bin_m > 0.0) {
-            return Err(Error::config("geometry.range_bin_m", format!("must be > 0, got {}", spec.range_bin_m)));
-        }
-        if !(spec.doppler_bin_mps.is_finite() && spec.doppler_bin_mps > 0.0) {
-            return Err(Error::config(
-                "geometry.doppler_bin_mps",
-                format!("must be > 0, got {}", spec.doppler_bin_mps),
-            ));
-        }
-        if !(spec.element_spacing_wavelengths.is_finite() && spec.element_spacing_wavelengths > 0.0) {
-            return Err(Error::config("geometry.element_spacing_wavelengths", "must be > 0"));
+        check::int_in_range("geometry.range_bins", spec.range_bins, 1, MAX_FFT_SIZE)?;
+        check::int_in_range("geometry.doppler_bins", spec.doppler_bins, 1, MAX_FFT_SIZE)?;
+        check::int_in_range("geometry.azimuth_bins", spec.azimuth_bins, 1, MAX_FFT_SIZE)?;
+        check::int_in_range("geometry.azimuth_fft_size", spec.azimuth_fft_size, 1, MAX_FFT_SIZE)?;
+        check::int_in_range("geometry.range_offset_bins", spec.range_offset_bins, 0, MAX_FFT_SIZE)?;
+        check::int_in_range("geometry.azimuth_offset_bins", spec.azimuth_offset_bins, 0, MAX_FFT_SIZE)?;
+        let cells = check::checked_product(
+            "geometry.range_bins × doppler_bins × azimuth_bins",
+            &[spec.range_bins, spec.doppler_bins, spec.azimuth_bins],
+        )?;
+        check::at_most("geometry.range_bins × doppler_bins × azimuth_bins", cells, MAX_CELLS, "cube cells")?;
+        check::positive("geometry.range_bin_m", spec.range_bin_m)?;
+        check::positive("geometry.doppler_bin_mps", spec.doppler_bin_mps)?;
+        check::positive("geometry.element_spacing_wavelengths", spec.element_spacing_wavelengths)?;
+        for (k, sector) in spec.excluded_sectors.iter().enumerate() {
+            check::ordered(&format!("geometry.excluded_sectors[{k}]"), sector.min_deg, sector.max_deg, true)?;
         }
         let n = spec.azimuth_fft_size as f64;
         let half = (spec.azimuth_fft_size / 2) as f64;
@@ -532,7 +563,7 @@ impl PolarGeometry {
         for i in 0..spec.azimuth_bins {
             let s = (half - spec.azimuth_offset_bins as f64 - i as f64) / (n * spec.element_spacing_wavelengths);
             if s.abs() >= 1.0 {
-                return Err(Error::config("geometry.azimuth", format!("column {i} has |sin θ| = {s:.4} ≥ 1")));
+                return Err(Error::params("geometry.azimuth", format!("column {i} has |sin θ| = {s:.4} ≥ 1")));
             }
             azimuth_sin.push(s);
         }
@@ -803,10 +834,30 @@ mod tests {
     }
 
     #[test]
+    fn unknown_fields_and_huge_sizes_are_refused() {
+        let mut json = serde_json::to_value(SensorConfig::compact()).unwrap();
+        json["samples_per_chrip"] = 64.into();
+        let e = serde_json::from_value::<SensorConfig>(json).unwrap_err().to_string();
+        assert!(e.contains("unknown field `samples_per_chrip`"), "{e}");
+        let mut json = serde_json::to_value(PolarGeometry::compact()).unwrap();
+        assert!(serde_json::from_value::<PolarGeometry>(json.clone()).is_ok());
+        json["azimuth_bin"] = 3.into();
+        assert!(serde_json::from_value::<PolarGeometry>(json).unwrap_err().to_string().contains("azimuth_bin"));
+        // 10^12 azimuth bins: refused with the figure and the limit, nothing allocated.
+        let mut spec = PolarGeometry::compact().spec().clone();
+        spec.azimuth_bins = 1_000_000_000_000;
+        let e = PolarGeometry::from_spec(spec).unwrap_err().to_string();
+        assert!(e.contains("geometry.azimuth_bins") && e.contains("1000000000000"), "{e}");
+        let mut c = SensorConfig::compact();
+        c.azimuth_crop.start = usize::MAX;
+        assert!(c.geometry().unwrap_err().to_string().contains("overflows"));
+    }
+
+    #[test]
     fn bad_configs_are_typed_errors() {
         let mut c = SensorConfig::radelft();
         c.range_crop.len = 600;
-        assert!(matches!(c.geometry(), Err(Error::InvalidConfig { .. })));
+        assert!(matches!(c.geometry(), Err(Error::InvalidParams { .. })));
         let mut c = SensorConfig::radelft();
         c.virtual_array.rx_azimuth[3] = 5;
         assert!(c.validate().is_err());

@@ -44,6 +44,7 @@
 
 pub mod accumulate;
 pub mod adc;
+pub mod check;
 pub mod convert;
 pub mod cube;
 pub mod dataset;

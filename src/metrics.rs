@@ -141,7 +141,7 @@ impl Evaluator {
         mask.check_dim(&format!("geometry `{}`", geometry.name()), geometry.grid_shape())?;
         let valid_columns: Vec<usize> = (0..geometry.azimuth_bins()).filter(|&a| mask.column_is_valid(a)).collect();
         if valid_columns.is_empty() {
-            return Err(Error::config("valid_mask", "has no valid cell; metrics would be undefined"));
+            return Err(Error::params("valid_mask", "has no valid cell; metrics would be undefined"));
         }
         Ok(Evaluator {
             mask,
@@ -284,7 +284,7 @@ impl SequenceMetrics {
     pub fn summary(&self) -> Result<MethodSummary> {
         let n = self.frames.len();
         if n == 0 {
-            return Err(Error::config(
+            return Err(Error::params(
                 format!("metrics of `{}`", self.method),
                 "no frames were evaluated; sequence means are undefined",
             ));

@@ -153,9 +153,9 @@ fn typed_errors_on_bad_shapes_and_empty_inputs() {
     let wrong = ValidMask::from_array(Array2::from_elem((3, 3), true));
     assert!(matches!(Evaluator::new(&tiny(), wrong), Err(Error::Shape { .. })));
     let empty = ValidMask::from_array(Array2::from_elem((4, 3), false));
-    assert!(matches!(Evaluator::new(&tiny(), empty), Err(Error::InvalidConfig { .. })));
+    assert!(matches!(Evaluator::new(&tiny(), empty), Err(Error::InvalidParams { .. })));
     // No frames: no mean.
-    assert!(matches!(SequenceMetrics::new("none").summary(), Err(Error::InvalidConfig { .. })));
+    assert!(matches!(SequenceMetrics::new("none").summary(), Err(Error::InvalidParams { .. })));
     // The shipped geometry's mask excludes the −63°…−37° sector from MAE.
     let g = PolarGeometry::radelft();
     let ev = Evaluator::for_geometry(&g).unwrap();

@@ -160,7 +160,7 @@ fn bad_bev_specs_are_typed_errors() {
         ("bev", BevSpec { resolution_m: 1e-4, ..ok }),
     ] {
         match BevRenderer::new(&g, spec) {
-            Err(Error::InvalidConfig { field: f, .. }) => assert_eq!(f, field),
+            Err(Error::InvalidParams { field: f, .. }) => assert_eq!(f, field),
             other => panic!("{field}: expected InvalidConfig, got {other:?}"),
         }
     }
@@ -190,5 +190,5 @@ fn ros_export_hand_case() {
     assert!(json.contains("\"data\":[100,-1,0,100]"), "{json}");
     let back: RosOccupancyGrid = serde_json::from_str(&json).unwrap();
     assert_eq!(back, out);
-    assert!(matches!(RosExporter::new(&g, spec, ""), Err(Error::InvalidConfig { .. })));
+    assert!(matches!(RosExporter::new(&g, spec, ""), Err(Error::InvalidParams { .. })));
 }

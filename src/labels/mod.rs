@@ -226,7 +226,7 @@ impl Labeler {
         let mut out = Vec::with_capacity(total.unwrap_or(0));
         while let Some(frame) = source.next_frame()? {
             let Some(sweep) = frame.lidar.as_ref() else {
-                return Err(Error::config(
+                return Err(Error::params(
                     format!("source `{}` frame {}", source.name(), frame.index),
                     "has no LiDAR sweep; a first-return label needs one",
                 ));

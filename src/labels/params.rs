@@ -3,6 +3,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
+use crate::check;
 use crate::error::{Error, Result};
 use crate::patchwork::{PatchworkMode, PatchworkParams};
 
@@ -169,32 +170,18 @@ impl LabelParams {
     pub fn validate(&self) -> Result<()> {
         self.patchwork.validate()?;
         let e = &self.extrinsic;
-        for (n, v) in [("yaw_deg", e.yaw_deg), ("pitch_deg", e.pitch_deg), ("roll_deg", e.roll_deg)]
-            .into_iter()
-            .chain(e.translation_m.iter().map(|&v| ("translation_m", v)))
-        {
-            if !v.is_finite() {
-                return Err(Error::config(format!("labels.extrinsic.{n}"), format!("must be finite, got {v}")));
-            }
+        for (n, v) in [("yaw_deg", e.yaw_deg), ("pitch_deg", e.pitch_deg), ("roll_deg", e.roll_deg)] {
+            check::finite(&format!("labels.extrinsic.{n}"), v)?;
         }
+        check::all_finite("labels.extrinsic.translation_m", &e.translation_m)?;
         if let Some(r) = self.fov.max_range_m {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(Error::config("labels.fov.max_range_m", format!("must be positive, got {r}")));
-            }
+            check::positive("labels.fov.max_range_m", r)?;
         }
         if let Some(a) = self.fov.max_elevation_deg {
-            if !(a.is_finite() && a > 0.0 && a <= 90.0) {
-                return Err(Error::config("labels.fov.max_elevation_deg", format!("must be in (0, 90], got {a}")));
-            }
+            check::in_left_open_range("labels.fov.max_elevation_deg", a, 0.0, 90.0)?;
         }
         for k in 0..3 {
-            let (lo, hi) = (self.ego_box.min_m[k], self.ego_box.max_m[k]);
-            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                return Err(Error::config(
-                    format!("labels.ego_box[{k}]"),
-                    format!("need finite min ≤ max, got {lo}, {hi}"),
-                ));
-            }
+            check::ordered(&format!("labels.ego_box[{k}]"), self.ego_box.min_m[k], self.ego_box.max_m[k], false)?;
         }
         let g = &self.ground_plane;
         for (n, v) in [
@@ -202,23 +189,13 @@ impl LabelParams {
             ("max_rmse_m", g.max_rmse_m),
             ("max_median_m", g.max_median_m),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::config(format!("labels.ground_plane.{n}"), format!("must be ≥ 0, got {v}")));
-            }
+            check::non_negative(&format!("labels.ground_plane.{n}"), v)?;
         }
-        if !g.fallback_height_m.is_finite() {
-            return Err(Error::config("labels.ground_plane.fallback_height_m", "must be finite"));
-        }
+        check::finite("labels.ground_plane.fallback_height_m", g.fallback_height_m)?;
         if g.min_inliers < 3 {
-            return Err(Error::config("labels.ground_plane.min_inliers", "a plane needs at least 3 points"));
+            return Err(Error::params("labels.ground_plane.min_inliers", "a plane needs at least 3 points"));
         }
-        let h = &self.height;
-        if !(h.min_m.is_finite() && h.max_m.is_finite() && h.min_m <= h.max_m) {
-            return Err(Error::config(
-                "labels.height",
-                format!("need finite min_m ≤ max_m, got {}, {}", h.min_m, h.max_m),
-            ));
-        }
+        check::ordered("labels.height", self.height.min_m, self.height.max_m, false)?;
         Ok(())
     }
 }

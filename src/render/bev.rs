@@ -61,22 +61,18 @@ impl BevSpec {
             ("bev.y_max", self.y_max),
             ("bev.resolution_m", self.resolution_m),
         ] {
-            if !v.is_finite() {
-                return Err(Error::config(field, format!("must be finite, got {v}")));
-            }
+            crate::check::finite(field, v)?;
         }
-        if self.resolution_m <= 0.0 {
-            return Err(Error::config("bev.resolution_m", format!("must be > 0, got {}", self.resolution_m)));
-        }
+        crate::check::positive("bev.resolution_m", self.resolution_m)?;
         if self.x_max <= self.x_min {
-            return Err(Error::config("bev.x_max", format!("must exceed x_min = {}, got {}", self.x_min, self.x_max)));
+            return Err(Error::params("bev.x_max", format!("must exceed x_min = {}, got {}", self.x_min, self.x_max)));
         }
         if self.y_max <= self.y_min {
-            return Err(Error::config("bev.y_max", format!("must exceed y_min = {}, got {}", self.y_min, self.y_max)));
+            return Err(Error::params("bev.y_max", format!("must exceed y_min = {}, got {}", self.y_min, self.y_max)));
         }
         let (nx, ny) = (self.cells_along(self.x_max - self.x_min), self.cells_along(self.y_max - self.y_min));
         if nx.saturating_mul(ny) > MAX_BEV_CELLS {
-            return Err(Error::config(
+            return Err(Error::params(
                 "bev",
                 format!("{nx} × {ny} cells exceed the limit of {MAX_BEV_CELLS}; use a coarser resolution"),
             ));
@@ -170,7 +166,7 @@ impl BevRenderer {
         spec.validate()?;
         let (range_bins, azimuth_bins) = geometry.grid_shape();
         if range_bins.saturating_mul(azimuth_bins) >= OUTSIDE as usize {
-            return Err(Error::config("geometry", "polar grid too large for a BEV look-up table"));
+            return Err(Error::params("geometry", "polar grid too large for a BEV look-up table"));
         }
         let (nx, ny) = (spec.width(), spec.height());
         let mut lookup = Vec::with_capacity(nx * ny);

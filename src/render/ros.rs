@@ -116,7 +116,7 @@ impl RosExporter {
     pub fn new(geometry: &PolarGeometry, spec: BevSpec, frame_id: impl Into<String>) -> Result<Self> {
         let frame_id = frame_id.into();
         if frame_id.is_empty() {
-            return Err(crate::Error::config("ros.frame_id", "must not be empty"));
+            return Err(crate::Error::params("ros.frame_id", "must not be empty"));
         }
         Ok(RosExporter { bev: BevRenderer::new(geometry, spec)?, frame_id })
     }

@@ -6,9 +6,9 @@
 pub enum CfarIsmError {
     /// An error of the core (shapes, non-finite values, time order, configuration).
     #[error(transparent)]
-    Core(#[from] radar_ogm::Error),
+    Core(radar_ogm::Error),
     /// A parameter is invalid.
-    #[error("invalid cfar-ism parameter `{field}`: {reason}")]
+    #[error("invalid {} parameter `{field}`: {reason}", crate::NAME)]
     InvalidParams {
         /// Dotted path of the field (e.g. `"cfar2d.rank"`).
         field: String,
@@ -35,14 +35,26 @@ impl CfarIsmError {
 
 impl From<CfarIsmError> for radar_ogm::Error {
     /// Core errors pass through unchanged; the plugin's own become [`radar_ogm::Error::Plugin`]
-    /// (or `InvalidConfig` for parameters), so callers of the trait see one error type.
+    /// labelled with the registry name (or `InvalidParams` with the field prefixed by it), so
+    /// callers of the trait see one error type.
     fn from(e: CfarIsmError) -> Self {
         match e {
             CfarIsmError::Core(core) => core,
             CfarIsmError::InvalidParams { field, reason } => {
-                radar_ogm::Error::config(format!("cfar-ism.{field}"), reason)
+                radar_ogm::Error::params(format!("{}.{field}", crate::NAME), reason)
             }
-            other => radar_ogm::Error::plugin("cfar-ism", other),
+            other => radar_ogm::Error::plugin(crate::NAME, other),
+        }
+    }
+}
+
+impl From<radar_ogm::Error> for CfarIsmError {
+    /// A core parameter check ([`radar_ogm::check`]) becomes [`CfarIsmError::InvalidParams`], so
+    /// every invalid parameter of this plugin is one variant; other core errors are wrapped.
+    fn from(e: radar_ogm::Error) -> Self {
+        match e {
+            radar_ogm::Error::InvalidParams { field, reason } => CfarIsmError::InvalidParams { field, reason },
+            other => CfarIsmError::Core(other),
         }
     }
 }

@@ -5,6 +5,7 @@
 //! unknown fields, so a config `{"kind": "cfar-ism", "params": {"frames": 10}}` changes only K.
 
 use radar_ogm::accumulate::LogOddsBounds;
+use radar_ogm::check;
 use radar_ogm::convert::StateThresholds;
 use serde::{Deserialize, Serialize};
 
@@ -93,8 +94,20 @@ impl OsCfar2dParams {
             - (2 * self.guard_range + 1) * (2 * self.guard_azimuth + 1)
     }
 
-    /// Check the parameters (N ≥ 1, 1 ≤ k ≤ N, 0 < P_FA < 1).
+    /// Check the parameters (window sizes without overflow and at most [`MAX_WINDOW_CELLS`]
+    /// cells, N ≥ 1, 1 ≤ k ≤ N, 0 < P_FA < 1). The size accessors above are meaningful only
+    /// on validated parameters.
     pub fn validate(&self) -> Result<(), CfarIsmError> {
+        let half_range =
+            check::checked_add("cfar2d.train_range + cfar2d.guard_range", self.train_range, self.guard_range)?;
+        let half_azimuth =
+            check::checked_add("cfar2d.train_azimuth + cfar2d.guard_azimuth", self.train_azimuth, self.guard_azimuth)?;
+        let window = check::checked_mul(
+            "cfar2d window (2(T_r+G_r)+1)(2(T_a+G_a)+1)",
+            check::window_len("cfar2d.train_range + cfar2d.guard_range", half_range)?,
+            check::window_len("cfar2d.train_azimuth + cfar2d.guard_azimuth", half_azimuth)?,
+        )?;
+        check::at_most("cfar2d window (2(T_r+G_r)+1)(2(T_a+G_a)+1)", window, MAX_WINDOW_CELLS, "cells")?;
         validate_rank_pfa("cfar2d", self.training_cells(), self.rank, self.pfa)
     }
 }
@@ -135,22 +148,32 @@ impl OsCfar1dParams {
     pub fn training_cells(&self) -> usize {
         2 * self.train_each_side
     }
-    /// Check the parameters (N ≥ 1, 1 ≤ k ≤ N, 0 < P_FA < 1).
+    /// Check the parameters (window size without overflow and at most [`MAX_WINDOW_CELLS`]
+    /// cells, N ≥ 1, 1 ≤ k ≤ N, 0 < P_FA < 1). The size accessors above are meaningful only
+    /// on validated parameters.
     pub fn validate(&self) -> Result<(), CfarIsmError> {
+        let half = check::checked_add(
+            "doppler.train_each_side + doppler.guard_each_side",
+            self.train_each_side,
+            self.guard_each_side,
+        )?;
+        let window = check::window_len("doppler.train_each_side + doppler.guard_each_side", half)?;
+        check::at_most("doppler window 2(T+G)+1", window, MAX_WINDOW_CELLS, "cells")?;
         validate_rank_pfa("doppler", self.training_cells(), self.rank, self.pfa)
     }
 }
+
+/// Largest CFAR window (training + guard + CUT cells) the detectors accept: 2^20 cells, far
+/// beyond any useful window (the devkit's is 21 × 21), small enough that a window's buffers and
+/// per-cell work stay bounded.
+pub const MAX_WINDOW_CELLS: usize = 1 << 20;
 
 fn validate_rank_pfa(prefix: &str, n: usize, rank: usize, pfa: f64) -> Result<(), CfarIsmError> {
     if n == 0 {
         return Err(CfarIsmError::params(format!("{prefix}.train_*"), "needs at least one training cell"));
     }
-    if rank == 0 || rank > n {
-        return Err(CfarIsmError::params(format!("{prefix}.rank"), format!("must be in 1..={n} (N), got {rank}")));
-    }
-    if !(pfa.is_finite() && pfa > 0.0 && pfa < 1.0) {
-        return Err(CfarIsmError::params(format!("{prefix}.pfa"), format!("must be in (0, 1), got {pfa}")));
-    }
+    check::int_in_range(&format!("{prefix}.rank"), rank, 1, n)?;
+    check::in_open_range(&format!("{prefix}.pfa"), pfa, 0.0, 1.0)?;
     Ok(())
 }
 
@@ -182,22 +205,9 @@ impl Default for IsmParams {
 impl IsmParams {
     /// Check signs and finiteness.
     pub fn validate(&self) -> Result<(), CfarIsmError> {
-        if !(self.occupied_log_odds.is_finite() && self.occupied_log_odds > 0.0) {
-            return Err(CfarIsmError::params(
-                "ism.occupied_log_odds",
-                format!("must be > 0, got {}", self.occupied_log_odds),
-            ));
-        }
-        if !(self.free_log_odds.is_finite() && self.free_log_odds < 0.0) {
-            return Err(CfarIsmError::params("ism.free_log_odds", format!("must be < 0, got {}", self.free_log_odds)));
-        }
-        if !(self.occupied_sigma_bins.is_finite() && self.occupied_sigma_bins > 0.0 && self.occupied_sigma_bins <= 1e4)
-        {
-            return Err(CfarIsmError::params(
-                "ism.occupied_sigma_bins",
-                format!("must be in (0, 1e4], got {}", self.occupied_sigma_bins),
-            ));
-        }
+        check::positive("ism.occupied_log_odds", self.occupied_log_odds)?;
+        check::negative("ism.free_log_odds", self.free_log_odds)?;
+        check::in_left_open_range("ism.occupied_sigma_bins", self.occupied_sigma_bins, 0.0, 1e4)?;
         Ok(())
     }
 }
@@ -222,6 +232,9 @@ pub enum GridOutput {
     /// The thresholded accumulated log-odds as they are (free / occupied / unknown per cell).
     Thresholded,
 }
+
+/// Largest K (frames accumulated) accepted: each kept frame holds an (R, A) log-odds map.
+pub const MAX_FRAMES: usize = 1000;
 
 /// Parameters of the [`CfarIsm`](crate::CfarIsm) estimator (registry name `cfar-ism`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -272,12 +285,8 @@ impl CfarIsmParams {
         self.cfar2d.validate()?;
         self.doppler.validate()?;
         self.ism.validate()?;
-        if self.frames == 0 {
-            return Err(CfarIsmError::params("frames", "must be ≥ 1"));
-        }
-        if !(self.max_gap_s.is_finite() && self.max_gap_s > 0.0) {
-            return Err(CfarIsmError::params("max_gap_s", format!("must be > 0, got {}", self.max_gap_s)));
-        }
+        check::int_in_range("frames", self.frames, 1, MAX_FRAMES)?;
+        check::positive("max_gap_s", self.max_gap_s)?;
         self.bounds.validate()?;
         self.thresholds.validate()?;
         Ok(())

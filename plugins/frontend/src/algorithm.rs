@@ -385,11 +385,11 @@ impl CascadeFrontend {
     /// gap-free azimuth ULA, …) and the parameters, plans the FFTs and allocates every buffer.
     pub fn new(sensor: SensorConfig, params: FrontendParams) -> Result<Self, FrontendError> {
         let geometry = sensor.geometry()?;
-        params.check(&sensor)?;
+        params.validate(&sensor)?;
         let array = &sensor.virtual_array;
         let ula_channels = array.azimuth_only_channels()?;
         if ula_channels.len() > sensor.azimuth_fft_size {
-            return Err(FrontendError::config(
+            return Err(FrontendError::params(
                 "azimuth_fft_size",
                 format!("{} is smaller than the {}-element ULA", sensor.azimuth_fft_size, ula_channels.len()),
             ));

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum FrontendError {
     /// A sensor or parameter field is inconsistent with the chain.
-    #[error("invalid frontend configuration `{field}`: {reason}")]
-    Config {
+    #[error("invalid {} parameter `{field}`: {reason}", crate::NAME)]
+    InvalidParams {
         /// Dotted path of the field.
         field: String,
         /// Why it is invalid.
@@ -17,7 +17,7 @@ pub enum FrontendError {
     /// An error of the core crate (invalid sensor config, ADC frame of the wrong shape,
     /// non-finite samples, output cube of the wrong shape).
     #[error(transparent)]
-    Core(#[from] radar_ogm::Error),
+    Core(radar_ogm::Error),
     /// An I/O error on a file.
     #[error("{path}: {source}")]
     Io {
@@ -165,9 +165,9 @@ pub enum FrontendError {
 }
 
 impl FrontendError {
-    /// Shorthand for [`FrontendError::Config`].
-    pub fn config(field: impl Into<String>, reason: impl Into<String>) -> Self {
-        FrontendError::Config { field: field.into(), reason: reason.into() }
+    /// Shorthand for [`FrontendError::InvalidParams`].
+    pub fn params(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        FrontendError::InvalidParams { field: field.into(), reason: reason.into() }
     }
 }
 
@@ -175,9 +175,22 @@ impl From<FrontendError> for radar_ogm::Error {
     fn from(e: FrontendError) -> Self {
         match e {
             FrontendError::Core(e) => e,
-            FrontendError::Config { field, reason } => radar_ogm::Error::config(field, reason),
+            FrontendError::InvalidParams { field, reason } => {
+                radar_ogm::Error::params(format!("{}.{field}", crate::NAME), reason)
+            }
             FrontendError::Io { path, source } => radar_ogm::Error::Io { path, source },
-            other => radar_ogm::Error::plugin("radar-ogm-frontend", other),
+            other => radar_ogm::Error::plugin(crate::NAME, other),
+        }
+    }
+}
+
+impl From<radar_ogm::Error> for FrontendError {
+    /// A core parameter check ([`radar_ogm::check`]) becomes [`FrontendError::InvalidParams`], so
+    /// every invalid parameter of this plugin is one variant; other core errors are wrapped.
+    fn from(e: radar_ogm::Error) -> Self {
+        match e {
+            radar_ogm::Error::InvalidParams { field, reason } => FrontendError::InvalidParams { field, reason },
+            other => FrontendError::Core(other),
         }
     }
 }

@@ -43,5 +43,8 @@ pub mod ti;
 
 pub use algorithm::{CascadeFrontend, TdmaPlan};
 pub use error::FrontendError;
+
+/// The plugin's name, used as the label of its errors (`frontend.<field>`).
+pub const NAME: &str = "frontend";
 pub use params::{FrontendParams, Window};
 pub use ti::{TiCalibration, TiCapture};

@@ -71,10 +71,10 @@ impl FrontendParams {
     /// Check the parameters against a sensor: the TDMA test needs at least one pair of
     /// overlapping virtual channels from consecutive TX slots, and the unfolded Doppler index
     /// (±N_tx·D/2 + D) must fit the int16 `dopplerFold` output.
-    pub fn check(&self, sensor: &SensorConfig) -> Result<(), FrontendError> {
+    pub fn validate(&self, sensor: &SensorConfig) -> Result<(), FrontendError> {
         if self.tdma_correction {
             if sensor.virtual_array.overlap_pairs().is_empty() {
-                return Err(FrontendError::config(
+                return Err(FrontendError::params(
                     "params.tdma_correction",
                     format!(
                         "sensor `{}` has no overlapping channel pair between consecutive TX slots; \
@@ -85,7 +85,7 @@ impl FrontendParams {
             }
             let span = sensor.tx_slots() * sensor.doppler_fft_size / 2 + sensor.doppler_fft_size;
             if span > i16::MAX as usize {
-                return Err(FrontendError::config(
+                return Err(FrontendError::params(
                     "params.tdma_correction",
                     format!("unfolded Doppler span ±{span} bins does not fit the int16 Doppler-fold output"),
                 ));

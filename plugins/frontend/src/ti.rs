@@ -142,7 +142,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> FrontendError + '_ {
 fn check_sensor(sensor: &SensorConfig) -> Result<(), FrontendError> {
     sensor.validate()?;
     if sensor.rx_count() != RX_COUNT {
-        return Err(FrontendError::config(
+        return Err(FrontendError::params(
             "virtual_array.rx_azimuth",
             format!(
                 "a TI MMWCAS cascade capture has {} devices × {RX_PER_DEVICE} RX = {RX_COUNT} receivers; sensor `{}` has {}",
@@ -153,7 +153,7 @@ fn check_sensor(sensor: &SensorConfig) -> Result<(), FrontendError> {
         ));
     }
     if frame_bytes_per_device(sensor) == 0 {
-        return Err(FrontendError::config("virtual_array.tx_azimuth", "a TI capture needs at least one TX slot"));
+        return Err(FrontendError::params("virtual_array.tx_azimuth", "a TI capture needs at least one TX slot"));
     }
     Ok(())
 }
@@ -217,8 +217,8 @@ impl TiCalibration {
             ("Slope_MHzperus", self.slope_mhz_per_us),
             ("calibrationInterp", self.calibration_interp),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(field, format!("{v} is not a positive finite number")));
+            if let Err(radar_ogm::Error::InvalidParams { reason, .. }) = radar_ogm::check::positive(field, v) {
+                return Err(bad(field, reason));
             }
         }
         let rows = self.range_mat.len();
@@ -500,7 +500,7 @@ impl TiCapture {
                 files.push(file);
             }
             let files: [File; 4] =
-                files.try_into().map_err(|_| FrontendError::config("ti", "internal: not 4 files"))?;
+                files.try_into().map_err(|_| FrontendError::params("ti", "internal: not 4 files"))?;
             captures.push(TiCaptureFile { index: idx, valid_frames, data_paths, master_idx_path, files });
         }
         let mut starts = Vec::with_capacity(captures.len());
@@ -581,7 +581,7 @@ impl TiCapture {
         let n_v = RX_COUNT * n_t;
         let offset = file_frame * self.frame_bytes;
         let TiCapture { captures, buf, rx_out, correction, .. } = self;
-        let dst = out.data.as_slice_mut().ok_or_else(|| FrontendError::config("ti", "internal: layout"))?;
+        let dst = out.data.as_slice_mut().ok_or_else(|| FrontendError::params("ti", "internal: layout"))?;
         for d in 0..DEVICES.len() {
             let TiCaptureFile { data_paths, files, .. } = &mut captures[c];
             let (path, file) = (&data_paths[d], &mut files[d]);

@@ -60,13 +60,7 @@ impl Default for EgoParams {
 impl EgoParams {
     /// Check the values.
     pub fn validate(&self) -> Result<(), SimError> {
-        let pos = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::config(field, format!("must be finite and > 0, got {v}")))
-            }
-        };
+        let pos = |field: &str, v: f64| radar_ogm::check::positive(field, v).map(drop);
         pos("ego.max_speed_mps", self.max_speed_mps)?;
         pos("ego.max_accel_mps2", self.max_accel_mps2)?;
         pos("ego.max_decel_mps2", self.max_decel_mps2)?;
@@ -80,9 +74,7 @@ impl EgoParams {
                 format!("must be in 0..1, got {}", self.initial_speed_fraction),
             ));
         }
-        if !(self.start_s_m.is_finite() && self.start_s_m >= 0.0) {
-            return Err(SimError::config("ego.start_s_m", format!("must be ≥ 0, got {}", self.start_s_m)));
-        }
+        radar_ogm::check::non_negative("ego.start_s_m", self.start_s_m)?;
         Ok(())
     }
 }
@@ -115,9 +107,7 @@ impl OdometryNoise {
             ("odometry.position_sigma_m_per_sqrt_s", self.position_sigma_m_per_sqrt_s),
             ("odometry.yaw_sigma_rad_per_sqrt_s", self.yaw_sigma_rad_per_sqrt_s),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(SimError::config(f, format!("must be finite and ≥ 0, got {v}")));
-            }
+            radar_ogm::check::non_negative(f, v)?;
         }
         Ok(())
     }

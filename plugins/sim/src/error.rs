@@ -6,13 +6,13 @@
 pub enum SimError {
     /// An error from the core (shapes, geometry, odometry, files).
     #[error(transparent)]
-    Core(#[from] radar_ogm::Error),
+    Core(radar_ogm::Error),
     /// An error of the radar synthesis.
     #[error(transparent)]
     Radar(#[from] crate::radar::RadarError),
     /// An invalid world/scene/ego/LiDAR configuration value.
-    #[error("invalid simulator configuration `{field}`: {reason}")]
-    InvalidConfig {
+    #[error("invalid {} parameter `{field}`: {reason}", crate::NAME)]
+    InvalidParams {
         /// Dotted path of the field.
         field: String,
         /// Why it is invalid.
@@ -41,9 +41,9 @@ pub enum SimError {
 }
 
 impl SimError {
-    /// An [`SimError::InvalidConfig`] for `field`.
+    /// An [`SimError::InvalidParams`] for `field`.
     pub fn config(field: impl Into<String>, reason: impl Into<String>) -> Self {
-        SimError::InvalidConfig { field: field.into(), reason: reason.into() }
+        SimError::InvalidParams { field: field.into(), reason: reason.into() }
     }
 }
 
@@ -51,7 +51,21 @@ impl From<SimError> for radar_ogm::Error {
     fn from(e: SimError) -> Self {
         match e {
             SimError::Core(c) => c,
-            other => radar_ogm::Error::plugin("radar-ogm-sim", other),
+            SimError::InvalidParams { field, reason } => {
+                radar_ogm::Error::params(format!("{}.{field}", crate::NAME), reason)
+            }
+            other => radar_ogm::Error::plugin(crate::NAME, other),
+        }
+    }
+}
+
+impl From<radar_ogm::Error> for SimError {
+    /// A core parameter check ([`radar_ogm::check`]) becomes [`SimError::InvalidParams`], so
+    /// every invalid parameter of this plugin is one variant; other core errors are wrapped.
+    fn from(e: radar_ogm::Error) -> Self {
+        match e {
+            radar_ogm::Error::InvalidParams { field, reason } => SimError::InvalidParams { field, reason },
+            other => SimError::Core(other),
         }
     }
 }

@@ -77,4 +77,7 @@ pub mod source;
 
 pub use config::{RadarLevel, SimConfig};
 pub use error::SimError;
+
+/// The plugin's name, used as the label of its errors (`sim.<field>`).
+pub const NAME: &str = "sim";
 pub use source::SimSource;

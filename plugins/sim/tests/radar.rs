@@ -239,7 +239,7 @@ fn same_seed_same_bytes_whatever_the_thread_count() {
 #[test]
 fn bad_params_and_inputs_are_typed_errors() {
     let field_of = |p: RadarModelParams| match RadarModel::new(SensorConfig::compact(), p) {
-        Err(RadarError::InvalidParam { field, .. }) => field,
+        Err(RadarError::InvalidParams { field, .. }) => field,
         other => panic!("expected InvalidParam, got {other:?}"),
     };
     let d = RadarModelParams::default;

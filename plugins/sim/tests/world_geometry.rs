@@ -257,27 +257,27 @@ fn same_seed_same_bytes_different_seed_different_scene() {
 fn bad_scene_and_ego_parameters_are_typed_errors() {
     let bad = SceneParams { object_density: -1.0, ..SceneParams::default() };
     assert!(
-        matches!(generate(Preset::UrbanCanyon, 0, &bad), Err(SimError::InvalidConfig { field, .. }) if field == "scene.object_density")
+        matches!(generate(Preset::UrbanCanyon, 0, &bad), Err(SimError::InvalidParams { field, .. }) if field == "scene.object_density")
     );
     let empty = SceneParams { object_density: 0.0, actor_density: 0.0, ..SceneParams::default() };
     assert!(matches!(generate(Preset::OpenRoad, 0, &empty), Err(SimError::EmptyScene { .. })));
-    assert!(matches!(Preset::from_name("moon-base"), Err(SimError::InvalidConfig { .. })));
-    assert!(matches!(Preset::from_scene_number(8), Err(SimError::InvalidConfig { .. })));
+    assert!(matches!(Preset::from_name("moon-base"), Err(SimError::InvalidParams { .. })));
+    assert!(matches!(Preset::from_scene_number(8), Err(SimError::InvalidParams { .. })));
     let scene = generate(Preset::UrbanCanyon, 0, &params(200.0)).unwrap();
     let ego = EgoParams { max_accel_mps2: -1.0, ..EgoParams::default() };
     assert!(matches!(
         EgoTrajectory::simulate(&scene.ego_route, &scene.terrain, 8.0, &ego, 100.0, 2.0, 0.0),
-        Err(SimError::InvalidConfig { field, .. }) if field == "ego.max_accel_mps2"
+        Err(SimError::InvalidParams { field, .. }) if field == "ego.max_accel_mps2"
     ));
     // A route too short for the drive.
     assert!(matches!(
         EgoTrajectory::simulate(&scene.ego_route, &scene.terrain, 8.0, &EgoParams::default(), 100.0, 200.0, 0.0),
-        Err(SimError::InvalidConfig { field, .. }) if field == "scene.route_length_m"
+        Err(SimError::InvalidParams { field, .. }) if field == "scene.route_length_m"
     ));
     let lp = LidarParams { max_range_m: -5.0, ..LidarParams::default() };
     assert!(matches!(
         Lidar::new(lp, BeamModel::ruby_plus(), EgoBody { shapes: vec![] }),
-        Err(SimError::InvalidConfig { .. })
+        Err(SimError::InvalidParams { .. })
     ));
 }
 

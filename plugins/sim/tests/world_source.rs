@@ -68,10 +68,10 @@ fn adc_level_yields_adc_frames() {
 fn bad_configs_are_typed_errors() {
     let mut c = config(Preset::UrbanCanyon, 1);
     c.geometry = "hexagonal".into();
-    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { field, .. }) if field == "geometry"));
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidParams { field, .. }) if field == "geometry"));
     let mut c = config(Preset::UrbanCanyon, 1);
     c.frames = 0;
-    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { field, .. }) if field == "frames"));
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidParams { field, .. }) if field == "frames"));
     let mut c = config(Preset::UrbanCanyon, 1);
     c.geometry = "radelft".into();
     c.ego.max_speed_mps = 40.0;
@@ -82,10 +82,10 @@ fn bad_configs_are_typed_errors() {
     assert!(matches!(SimSource::new(c), Err(SimError::EmptyScene { .. })));
     let mut c = config(Preset::UrbanCanyon, 1);
     c.lidar.columns = 0;
-    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { field, .. }) if field == "lidar.columns"));
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidParams { field, .. }) if field == "lidar.columns"));
     let mut c = config(Preset::UrbanCanyon, 1);
     c.radar_mount.position_m[2] = -1.0;
-    assert!(matches!(SimSource::new(c), Err(SimError::InvalidConfig { .. })));
+    assert!(matches!(SimSource::new(c), Err(SimError::InvalidParams { .. })));
     let json = r#"{"geometry": "compact", "preset": "open-road", "frames": 3, "bogus": 1}"#;
     assert!(serde_json::from_str::<SimConfig>(json).is_err());
     let ok: SimConfig = serde_json::from_str(r#"{"geometry": "compact", "preset": "open-road", "frames": 3}"#).unwrap();

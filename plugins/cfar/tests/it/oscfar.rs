@@ -254,6 +254,27 @@ fn rejects_bad_input() {
     assert!(det1.detect_into(&[-1.0; 16], &mut out).is_err());
 }
 
+/// `detect --train-range 18446744073709551615 --guard-range 1 --rank 5` used to wrap in
+/// `train + guard` and panic; every window size is now checked arithmetic and bounded.
+#[test]
+fn huge_windows_are_typed_errors_not_panics() {
+    use radar_ogm_cfar::CfarIsmError;
+    let field_of = |e: CfarIsmError| match e {
+        CfarIsmError::InvalidParams { field, .. } => field,
+        other => panic!("expected InvalidParams, got {other:?}"),
+    };
+    let p = OsCfar2dParams { train_range: usize::MAX, guard_range: 1, rank: 5, ..OsCfar2dParams::default() };
+    assert_eq!(field_of(OsCfar2d::new(p).unwrap_err()), "cfar2d.train_range + cfar2d.guard_range");
+    let p = OsCfar2dParams { train_azimuth: usize::MAX / 2, rank: 5, ..OsCfar2dParams::default() };
+    assert!(OsCfar2d::new(p).is_err());
+    let p = OsCfar2dParams { train_range: 5000, train_azimuth: 5000, rank: 5, ..OsCfar2dParams::default() };
+    assert!(field_of(OsCfar2d::new(p).unwrap_err()).starts_with("cfar2d window"));
+    let p = OsCfar1dParams { train_each_side: usize::MAX, guard_each_side: 1, rank: 5, ..OsCfar1dParams::default() };
+    assert!(OsCfar1d::new(p).is_err());
+    let p = OsCfar2dParams { pfa: 1.0, ..OsCfar2dParams::default() };
+    assert_eq!(field_of(OsCfar2d::new(p).unwrap_err()), "cfar2d.pfa");
+}
+
 /// Two stages on a cube: a Doppler-peaked target is confirmed at its (range, Doppler, azimuth);
 /// a cell that is strong in the Doppler-summed map but flat along Doppler is a 2-D candidate
 /// that the Doppler stage rejects.

@@ -53,8 +53,24 @@ fn config_inconsistencies() {
     let mut s = SensorConfig::compact();
     s.range_crop.len = 300; // beyond the 256-point range FFT
     let e = CascadeFrontend::new(s, FrontendParams::default()).unwrap_err();
-    assert!(matches!(e, FrontendError::Core(Error::InvalidConfig { .. })), "{e}");
-    assert!(e.to_string().contains("range_crop"), "{e}");
+    // A core parameter check surfaces as the plugin's own `InvalidParams`, naming the field.
+    assert!(matches!(&e, FrontendError::InvalidParams { field, .. } if field == "range_crop"), "{e}");
+
+    // A crop start near usize::MAX used to wrap in `start + len` and panic on slice indexing.
+    let mut s = SensorConfig::compact();
+    s.range_crop.start = usize::MAX - 1;
+    let e = CascadeFrontend::new(s, FrontendParams::default()).unwrap_err();
+    assert!(
+        matches!(&e, FrontendError::InvalidParams { field, reason } if field == "range_crop" && reason.contains("overflows")),
+        "{e}"
+    );
+
+    // Sizes are bounded: 2^30 samples per chirp would need gigabytes per frame.
+    let mut s = SensorConfig::compact();
+    s.samples_per_chirp = 1 << 30;
+    s.range_fft_size = 1 << 30;
+    let e = CascadeFrontend::new(s, FrontendParams::default()).unwrap_err();
+    assert!(matches!(&e, FrontendError::InvalidParams { field, .. } if field == "samples_per_chirp"), "{e}");
 
     let mut s = SensorConfig::compact();
     s.azimuth_crop.start = 10; // 10 + 64 > 68
@@ -68,7 +84,7 @@ fn config_inconsistencies() {
     let mut s = SensorConfig::compact();
     s.virtual_array.tx_azimuth = vec![0, 4, 8]; // filled 12-element ULA, but no overlap pairs
     let e = CascadeFrontend::new(s.clone(), FrontendParams::default()).unwrap_err();
-    assert!(matches!(e, FrontendError::Config { .. }), "{e}");
+    assert!(matches!(e, FrontendError::InvalidParams { .. }), "{e}");
     assert!(CascadeFrontend::new(s, FrontendParams::without_tdma()).is_ok());
 }
 

@@ -417,7 +417,7 @@ fn bad_captures_give_typed_errors() {
     // A sensor without 4 × 4 RX.
     let dir = fresh();
     let e = err_of(TiCapture::open(dir.path(), &SensorConfig::compact()));
-    assert!(matches!(&e, FrontendError::Config { field, .. } if field == "virtual_array.rx_azimuth"), "{e}");
+    assert!(matches!(&e, FrontendError::InvalidParams { field, .. } if field == "virtual_array.rx_azimuth"), "{e}");
 
     // A wrong-sized output buffer, an out-of-range frame.
     let mut cap = TiCapture::open(dir.path(), &s).expect("open");

@@ -188,7 +188,7 @@ pub enum RadarError {
     Core(#[from] radar_ogm::Error),
     /// An invalid radar-model parameter.
     #[error("invalid radar model parameter `{field}`: {reason}")]
-    InvalidParam {
+    InvalidParams {
         /// Field name.
         field: String,
         /// Why it is invalid.
@@ -216,6 +216,6 @@ pub enum RadarError {
 
 impl RadarError {
     pub(crate) fn param(field: &str, reason: impl Into<String>) -> Self {
-        RadarError::InvalidParam { field: field.into(), reason: reason.into() }
+        RadarError::InvalidParams { field: field.into(), reason: reason.into() }
     }
 }

@@ -72,7 +72,7 @@ impl RadarModel {
             ("azimuth-only ULA length", ula.len()),
         ] {
             if m < 3 {
-                return Err(RadarError::Core(radar_ogm::Error::config(
+                return Err(RadarError::Core(radar_ogm::Error::params(
                     what,
                     format!("the Hann-windowed chain needs at least 3, got {m}"),
                 )));

@@ -144,9 +144,7 @@ impl SceneParams {
     /// Check the values.
     pub fn validate(&self) -> Result<(), SimError> {
         for (field, v) in [("scene.object_density", self.object_density), ("scene.actor_density", self.actor_density)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(SimError::config(field, format!("must be finite and ≥ 0, got {v}")));
-            }
+            radar_ogm::check::non_negative(field, v)?;
         }
         if !(self.route_length_m.is_finite() && self.route_length_m >= 50.0 && self.route_length_m <= 20_000.0) {
             return Err(SimError::config(
