@@ -1,7 +1,7 @@
 //! Conversions between occupancy representations: binary open-space grids and log-odds grids
 //! to first returns and three-state grids.
 
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView2};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -64,7 +64,28 @@ pub fn probability_to_log_odds(p: f32) -> f32 {
 
 /// Three states from a log-odds grid (R, A) with user thresholds. NaN log-odds are an error.
 pub fn log_odds_to_states(log_odds: &Array2<f32>, thresholds: &StateThresholds) -> Result<ThreeStateGrid> {
+    let (r, a) = log_odds.dim();
+    let mut grid = ThreeStateGrid::filled(r, a, CellState::Unknown);
+    log_odds_to_states_into(log_odds.view(), thresholds, &mut grid)?;
+    Ok(grid)
+}
+
+/// [`log_odds_to_states`] into a caller-owned grid of the same (R, A) shape; no allocation.
+/// Errors on a shape mismatch, invalid thresholds or a NaN log-odds value (then `out` is
+/// unchanged).
+pub fn log_odds_to_states_into(
+    log_odds: ArrayView2<'_, f32>,
+    thresholds: &StateThresholds,
+    out: &mut ThreeStateGrid,
+) -> Result<()> {
     thresholds.validate()?;
+    if out.dim() != log_odds.dim() {
+        return Err(Error::shape(
+            "three-state grid for the log-odds",
+            format!("{:?} (R, A)", log_odds.dim()),
+            format!("{:?}", out.dim()),
+        ));
+    }
     if let Some(((r, a), v)) = log_odds.indexed_iter().find(|(_, v)| v.is_nan()) {
         return Err(Error::NonFinite {
             what: "log-odds grid".into(),
@@ -72,25 +93,38 @@ pub fn log_odds_to_states(log_odds: &Array2<f32>, thresholds: &StateThresholds) 
             value: *v as f64,
         });
     }
-    let cells = log_odds.mapv(|l| {
+    out.cells.zip_mut_with(&log_odds, |cell, &l| {
         let p = log_odds_to_probability(l) as f64;
-        if p < thresholds.free_below {
+        *cell = if p < thresholds.free_below {
             CellState::Free
         } else if p > thresholds.occupied_above {
             CellState::Occupied
         } else {
             CellState::Unknown
-        }
+        };
     });
-    Ok(ThreeStateGrid { cells })
+    Ok(())
 }
 
 /// The nearest occupied cell per column of a three-state grid; columns without one are no-hit.
 pub fn nearest_occupied(grid: &ThreeStateGrid) -> FirstReturn {
     let (r, a) = grid.dim();
-    let bins =
-        (0..a).map(|col| (0..r).find(|&row| grid.cells[[row, col]] == CellState::Occupied).unwrap_or(r)).collect();
-    FirstReturn::new(bins, r).expect("indices are ≤ R by construction")
+    let mut out = FirstReturn::all_no_hit(a, r);
+    nearest_occupied_into(grid, &mut out);
+    out
+}
+
+/// [`nearest_occupied`] into a caller-owned first return (reshaped to the grid's (R, A) without
+/// allocating when A does not grow).
+pub fn nearest_occupied_into(grid: &ThreeStateGrid, out: &mut FirstReturn) {
+    let (r, a) = grid.dim();
+    out.reset_no_hit(a, r);
+    for (col, column) in grid.cells.columns().into_iter().enumerate() {
+        if let Some(row) = column.iter().position(|&s| s == CellState::Occupied) {
+            // row < R ≤ no-hit and col < A: `set` cannot fail.
+            let _ = out.set(col, row);
+        }
+    }
 }
 
 #[cfg(test)]

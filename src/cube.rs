@@ -13,6 +13,14 @@ pub struct RdaCube {
     data: Array3<f32>,
 }
 
+impl Default for RdaCube {
+    /// An empty 0 × 0 × 0 cube (no allocation): a placeholder buffer that a source or frontend
+    /// resizes on first use.
+    fn default() -> Self {
+        RdaCube { data: Array3::zeros((0, 0, 0)) }
+    }
+}
+
 impl RdaCube {
     /// A zero cube for a geometry (use it as the caller-owned buffer of a frontend).
     pub fn zeros(geometry: &PolarGeometry) -> Self {

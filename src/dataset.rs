@@ -21,7 +21,7 @@ use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use ndarray::{Array1, Array2, Array3};
+use ndarray::{Array1, Array2};
 use ndarray_npy::{read_npy, write_npy};
 use serde::{Deserialize, Serialize};
 
@@ -32,7 +32,7 @@ use crate::geometry::{PolarGeometry, SensorConfig};
 use crate::grid::ValidMask;
 use crate::odometry::OdometryTrack;
 use crate::pointcloud::PointCloud;
-use crate::source::{FrameSource, LidarSweep, RadarData, SensorFrame};
+use crate::source::{FrameSource, LidarSweep, SensorFrame};
 
 /// Version of the scene-folder format written by this crate.
 pub const FORMAT_VERSION: u32 = 1;
@@ -442,21 +442,52 @@ impl SceneReader {
         self.odometry.poses()
     }
 
-    /// Read the cube of frame `t` (seek + read, no full-file load).
+    /// Read the cube of frame `t` (seek + read, no full-file load) into a new cube.
     pub fn cube(&self, t: usize) -> Result<RdaCube> {
+        let mut cube = RdaCube::zeros(&self.meta.geometry);
+        self.cube_into(t, &mut cube)?;
+        Ok(cube)
+    }
+
+    /// Read the cube of frame `t` into a caller-owned cube (replaced by a zero cube of the
+    /// scene's geometry first if its shape differs); no heap allocation when the shape fits.
+    /// Errors name the file and frame: index out of range, truncated file, a NaN, infinite or
+    /// negative magnitude.
+    pub fn cube_into(&self, t: usize, out: &mut RdaCube) -> Result<()> {
         if t >= self.meta.frames {
             return Err(Error::shape("scene frame index", format!("< {}", self.meta.frames), t));
         }
-        let shape = self.meta.geometry.cube_shape();
-        let n = shape.0 * shape.1 * shape.2;
+        let geometry = &self.meta.geometry;
+        if out.dim() != geometry.cube_shape() {
+            *out = RdaCube::zeros(geometry);
+        }
+        let (_, d, a) = geometry.cube_shape();
+        let dst = out.as_slice_mut();
         let path = self.dir.join("cubes.npy");
         let mut f = File::open(&path).map_err(io_err(&path))?;
-        f.seek(SeekFrom::Start(self.cube_offset + (t * n * 4) as u64)).map_err(io_err(&path))?;
-        let mut bytes = vec![0u8; n * 4];
-        f.read_exact(&mut bytes).map_err(|_| npy_err(&path, format!("truncated: frame {t} is incomplete")))?;
-        let data: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-        let arr = Array3::from_shape_vec(shape, data).map_err(|e| npy_err(&path, e))?;
-        RdaCube::from_array(arr, &self.meta.geometry).map_err(|e| npy_err(&path, format!("frame {t}: {e}")))
+        f.seek(SeekFrom::Start(self.cube_offset + (t * dst.len() * 4) as u64)).map_err(io_err(&path))?;
+        // Little-endian f32 through a fixed stack buffer: no per-frame heap allocation.
+        let mut bytes = [0u8; 1 << 16];
+        for chunk in dst.chunks_mut(bytes.len() / 4) {
+            let raw = &mut bytes[..chunk.len() * 4];
+            f.read_exact(raw).map_err(|_| npy_err(&path, format!("truncated: frame {t} is incomplete")))?;
+            for (v, b) in chunk.iter_mut().zip(raw.chunks_exact(4)) {
+                *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            }
+        }
+        if let Some(i) = dst.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(npy_err(
+                &path,
+                format!(
+                    "frame {t}: RdaCube magnitude (must be finite and ≥ 0): value {} at (range {}, doppler {}, azimuth {})",
+                    dst[i],
+                    i / (d * a),
+                    (i / a) % d,
+                    i % a
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The saved LiDAR sweep of frame `t`, if any.
@@ -518,19 +549,18 @@ impl FrameSource for SceneReader {
     fn geometry(&self) -> &PolarGeometry {
         &self.meta.geometry
     }
-    fn next_frame(&mut self) -> Result<Option<SensorFrame>> {
+    fn next_frame_into(&mut self, frame: &mut SensorFrame) -> Result<bool> {
         if self.cursor >= self.meta.frames {
-            return Ok(None);
+            return Ok(false);
         }
         let t = self.cursor;
-        let frame = SensorFrame {
-            index: t,
-            timestamp: self.timestamps[t],
-            radar: RadarData::Cube(self.cube(t)?),
-            lidar: self.lidar(t)?,
-        };
+        // Advance first: a corrupt frame is an error for this frame only (FrameSource contract).
         self.cursor += 1;
-        Ok(Some(frame))
+        frame.index = t;
+        frame.timestamp = self.timestamps[t];
+        self.cube_into(t, frame.radar.reuse_cube(&self.meta.geometry))?;
+        frame.lidar = self.lidar(t)?;
+        Ok(true)
     }
     fn odometry(&self) -> &OdometryTrack {
         &self.odometry

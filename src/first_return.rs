@@ -62,6 +62,14 @@ impl FirstReturn {
     pub fn is_no_hit(&self, azimuth_bin: usize) -> bool {
         self.bins.get(azimuth_bin).is_some_and(|&b| b == self.range_bins)
     }
+    /// Make this every column no-hit for A = `azimuth_bins`, R = `range_bins`, reusing the
+    /// allocation (no allocation when A does not grow): the buffer form of
+    /// [`all_no_hit`](Self::all_no_hit).
+    pub fn reset_no_hit(&mut self, azimuth_bins: usize, range_bins: usize) {
+        self.bins.clear();
+        self.bins.resize(azimuth_bins, range_bins);
+        self.range_bins = range_bins;
+    }
     /// Set a column (R = no-hit).
     pub fn set(&mut self, azimuth_bin: usize, bin: usize) -> Result<()> {
         if bin > self.range_bins || azimuth_bin >= self.bins.len() {

@@ -53,14 +53,15 @@ pub mod first_return;
 pub mod frontend;
 pub mod geometry;
 pub mod grid;
+pub mod grid_renderer;
 pub mod ground;
 pub mod labels;
 pub mod metrics;
 pub mod odometry;
 pub mod patchwork;
+pub mod pipeline;
 pub mod pointcloud;
 pub mod render;
-pub mod renderer;
 pub mod source;
 #[cfg(feature = "testkit")]
 pub mod testkit;
@@ -74,12 +75,12 @@ pub use first_return::{FirstReturn, FirstReturnDistribution};
 pub use frontend::RadarFrontend;
 pub use geometry::{PolarGeometry, SensorConfig};
 pub use grid::{CellState, SoftGrid, ThreeStateGrid, ValidMask};
+pub use grid_renderer::GridRenderer;
 pub use ground::{GroundLabels, GroundSegmenter};
 pub use metrics::{Evaluator, FrameMetrics, MethodSummary, MetricsReport, SequenceMetrics};
 pub use odometry::OdometryTrack;
 pub use pointcloud::PointCloud;
 pub use render::{BevRenderer, BevSpec, PolarRenderer, RosExporter};
-pub use renderer::GridRenderer;
 pub use source::{FrameSource, LidarSweep, RadarData, SensorFrame};
 
 /// The names most programs need.

@@ -6,7 +6,10 @@
 //! * [`fixtures`]: small deterministic inputs — seeded radar cubes of any geometry (noise floor,
 //!   a wall, point targets) and a wall-like first return.
 //! * [`check_estimator`]: the conformance suite every [`OccupancyEstimator`] plugin runs in
-//!   its tests.
+//!   its tests (including `estimate_into` on a reused, dirty buffer = `estimate`).
+//! * [`check_source`] and [`check_sources_agree`]: the conformance suite of a [`FrameSource`]
+//!   (time order, indices, radar data that fit the geometry, odometry covering the frames, a
+//!   sticky end, `next_frame_into` on a reused, dirty buffer = `next_frame`).
 //! * [`check_visibility_consistent`]: the structural invariant of first-return grids.
 //!
 //! A plugin enables it as a dev-dependency:
@@ -16,12 +19,15 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use nalgebra::Isometry3;
 
+use crate::adc::AdcFrame;
 use crate::cube::RdaCube;
 use crate::estimator::{Estimate, EstimatorInput, OccupancyEstimator};
-use crate::first_return::FirstReturn;
+use crate::first_return::{FirstReturn, FirstReturnDistribution};
 use crate::geometry::PolarGeometry;
 use crate::grid::{CellState, ThreeStateGrid};
+use crate::pointcloud::PointCloud;
 use crate::render::render_hard;
+use crate::source::{FrameSource, LidarSweep, RadarData, SensorFrame};
 
 /// Check the visibility structure of a three-state grid: along every column (near to far)
 /// zero or more free cells, then at most one occupied cell, then zero or more unknown cells.
@@ -290,10 +296,11 @@ pub struct ConformanceReport {
     pub grid_is_hard_render: usize,
 }
 
-/// A failed conformance run: every violated check, each naming the fixture and the field.
+/// A failed conformance run: every violated check, each naming the fixture (or frame) and the
+/// field.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ConformanceFailure {
-    /// The estimator's name.
+    /// The estimator's or source's name.
     pub name: String,
     /// One line per violation.
     pub failures: Vec<String>,
@@ -301,7 +308,7 @@ pub struct ConformanceFailure {
 
 impl std::fmt::Display for ConformanceFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "estimator `{}` failed {} conformance check(s):", self.name, self.failures.len())?;
+        writeln!(f, "`{}` failed {} conformance check(s):", self.name, self.failures.len())?;
         for line in &self.failures {
             writeln!(f, "  - {line}")?;
         }
@@ -330,7 +337,10 @@ pub fn check_estimator(
 /// 3. optionally ([`ConformanceOptions::require_grid_is_hard_render`]) the grid is the hard
 ///    rendering of the first return (hence visibility-consistent);
 /// 4. determinism: `reset()` then the same sequence gives identical estimates;
-/// 5. a cube of the wrong shape (one range bin more; half the Doppler bins) is rejected with an
+/// 5. the buffer path: `reset()` then the same sequence through `estimate_into` into **one**
+///    reused buffer — dirty on entry (another shape, a stale distribution and log-odds) and
+///    then holding the previous frame's estimate — gives exactly the estimates of `estimate`;
+/// 6. a cube of the wrong shape (one range bin more; half the Doppler bins) is rejected with an
 ///    error, not a panic and not an estimate.
 pub fn check_estimator_with(
     estimator: &mut dyn OccupancyEstimator,
@@ -367,6 +377,17 @@ pub fn check_estimator_with(
         if let (Some(a), Some(b)) = (a, b) {
             if a != b {
                 failures.push(format!("fixture {kind:?}: estimate after reset() differs (not deterministic)"));
+            }
+        }
+    }
+    let buffered = run_sequence_into(estimator, geometry, options, &mut failures);
+    for ((kind, a), b) in options.fixtures.iter().zip(&first).zip(&buffered) {
+        if let (Some(a), Some(b)) = (a, b) {
+            if a != b {
+                failures.push(format!(
+                    "fixture {kind:?}: estimate_into on a reused buffer differs from estimate ({})",
+                    estimate_difference(a, b)
+                ));
             }
         }
     }
@@ -423,6 +444,61 @@ fn run_sequence(
             }
             Err(_) => {
                 failures.push(format!("{pass}, fixture {kind:?} (frame {frame}): estimate panicked"));
+                out.push(None);
+            }
+        }
+    }
+    out
+}
+
+/// A buffer that fits no geometry and carries stale optional parts, so that an
+/// `estimate_into` which does not overwrite every field is caught.
+fn dirty_estimate(geometry: &PolarGeometry) -> Estimate {
+    let (r, a) = geometry.grid_shape();
+    let (r, a) = (r + 1, a.max(1) + 1);
+    let stale = FirstReturn::all_no_hit(a, r);
+    Estimate {
+        distribution: Some(FirstReturnDistribution::one_hot(&stale)),
+        first_return: stale,
+        grid: ThreeStateGrid::filled(r, a, CellState::Occupied),
+        log_odds: Some(ndarray::Array2::from_elem((r, a), 123.0)),
+    }
+}
+
+fn estimate_difference(a: &Estimate, b: &Estimate) -> &'static str {
+    if a.first_return != b.first_return {
+        "first return"
+    } else if a.grid != b.grid {
+        "grid"
+    } else if a.distribution != b.distribution {
+        "distribution"
+    } else {
+        "log-odds"
+    }
+}
+
+fn run_sequence_into(
+    estimator: &mut dyn OccupancyEstimator,
+    geometry: &PolarGeometry,
+    options: &ConformanceOptions,
+    failures: &mut Vec<String>,
+) -> Vec<Option<Estimate>> {
+    estimator.reset();
+    let mut buffer = dirty_estimate(geometry);
+    let mut out = Vec::with_capacity(options.fixtures.len());
+    for (frame, &kind) in options.fixtures.iter().enumerate() {
+        let cube = fixtures::cube(geometry, kind);
+        let t = frame as f64 * 0.1;
+        let pose = Isometry3::translation(5.0 * t, 0.0, 0.0);
+        let input = EstimatorInput::new(&cube, t).with_pose(pose);
+        match catch_unwind(AssertUnwindSafe(|| estimator.estimate_into(&input, &mut buffer))) {
+            Ok(Ok(())) => out.push(Some(buffer.clone())),
+            Ok(Err(e)) => {
+                failures.push(format!("estimate_into, fixture {kind:?} (frame {frame}): failed: {e}"));
+                out.push(None);
+            }
+            Err(_) => {
+                failures.push(format!("estimate_into, fixture {kind:?} (frame {frame}): panicked"));
                 out.push(None);
             }
         }
@@ -493,6 +569,322 @@ fn check_estimate(
     }
 }
 
+/// Options of [`check_source_with`] and [`check_sources_agree`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SourceCheckOptions {
+    /// Read at most this many frames (`None`: to the end, which also checks `len_hint` and the
+    /// sticky end).
+    pub max_frames: Option<usize>,
+}
+
+/// What a passing source conformance run observed.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SourceReport {
+    /// The source's name.
+    pub name: String,
+    /// Frames read.
+    pub frames: usize,
+    /// Frames with a cube.
+    pub cube_frames: usize,
+    /// Frames with ADC samples.
+    pub adc_frames: usize,
+    /// Frames with a LiDAR sweep.
+    pub with_lidar: usize,
+    /// Frames read through `next_frame_into` into a reused, deliberately dirty buffer.
+    pub into_reused_buffer: usize,
+    /// Whether the end was reached (and checked to be sticky).
+    pub reached_end: bool,
+}
+
+/// A sweep no source produces: left in a buffer to catch a `next_frame_into` that does not
+/// clear or overwrite the LiDAR part.
+fn sentinel_sweep() -> LidarSweep {
+    LidarSweep { timestamp: -123_456.0, cloud: PointCloud { points: vec![[9.0e6, -9.0e6, 9.0e6, -1.0]] } }
+}
+
+/// Make a reused buffer dirty: a sentinel sweep always, and every other time radar data of the
+/// wrong variant and shape (so the source must replace, not assume, its buffer).
+fn dirty_frame(frame: &mut SensorFrame, round: usize) {
+    frame.lidar = Some(sentinel_sweep());
+    frame.index = usize::MAX;
+    frame.timestamp = f64::NAN;
+    if round % 2 == 1 {
+        frame.radar = match frame.radar {
+            RadarData::Cube(_) => RadarData::Adc(AdcFrame { data: ndarray::Array3::zeros((1, 2, 3)) }),
+            RadarData::Adc(_) => RadarData::Cube(RdaCube::default()),
+        };
+    }
+}
+
+/// Checks of one frame against the source's contract; `previous` = (index, timestamp) of the
+/// frame before, `adc_shape` the first ADC frame's shape.
+fn check_frame(
+    source: &dyn FrameSource,
+    frame: &SensorFrame,
+    previous: Option<(usize, f64)>,
+    adc_shape: &mut Option<(usize, usize, usize)>,
+    how: &str,
+    failures: &mut Vec<String>,
+) {
+    let at = format!("frame {} ({how})", frame.index);
+    let expected_index = previous.map_or(0, |(i, _)| i + 1);
+    if frame.index != expected_index {
+        failures.push(format!("{at}: index {} where {expected_index} was expected", frame.index));
+    }
+    if !frame.timestamp.is_finite() {
+        failures.push(format!("{at}: timestamp {} is not finite", frame.timestamp));
+    } else if let Some((_, t)) = previous {
+        if frame.timestamp <= t {
+            failures.push(format!("{at}: timestamp {} s not after the previous frame's {t} s", frame.timestamp));
+        }
+    }
+    match &frame.radar {
+        RadarData::Cube(cube) => {
+            let expected = source.geometry().cube_shape();
+            if cube.dim() != expected {
+                failures.push(format!("{at}: cube {:?}, the geometry says {expected:?}", cube.dim()));
+            } else if let Some(i) = cube.as_slice().iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+                failures.push(format!(
+                    "{at}: cube value {} at flat index {i} (must be finite and ≥ 0)",
+                    cube.as_slice()[i]
+                ));
+            }
+        }
+        RadarData::Adc(adc) => {
+            let (s, l, c) = adc.dim();
+            if s == 0 || l == 0 || c == 0 {
+                failures.push(format!("{at}: empty ADC frame {:?}", adc.dim()));
+            }
+            match adc_shape {
+                Some(shape) if *shape != adc.dim() => {
+                    failures.push(format!("{at}: ADC frame {:?}, earlier frames {shape:?}", adc.dim()))
+                }
+                Some(_) => {}
+                None => *adc_shape = Some(adc.dim()),
+            }
+            if adc.data.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
+                failures.push(format!("{at}: non-finite ADC sample"));
+            }
+        }
+    }
+    if let Some(sweep) = &frame.lidar {
+        if *sweep == sentinel_sweep() {
+            failures.push(format!("{at}: the buffer's stale LiDAR sweep was left in place"));
+        } else {
+            if !sweep.timestamp.is_finite() {
+                failures.push(format!("{at}: LiDAR timestamp {} is not finite", sweep.timestamp));
+            }
+            if sweep.cloud.points.iter().any(|p| !p.iter().all(|v| v.is_finite())) {
+                failures.push(format!("{at}: non-finite LiDAR point"));
+            }
+        }
+    }
+    if let Err(e) = source.odometry().pose_at(frame.timestamp) {
+        failures.push(format!("{at}: the odometry does not cover the frame ({e})"));
+    }
+}
+
+/// The source conformance suite with default options; see [`check_source_with`].
+pub fn check_source(source: &mut dyn FrameSource) -> Result<SourceReport, ConformanceFailure> {
+    check_source_with(source, &SourceCheckOptions::default())
+}
+
+/// Run the source conformance suite on a freshly built source. It reads two frames through
+/// `next_frame_into` (into one reused buffer, made dirty before every call: a stale sentinel
+/// LiDAR sweep, and every other time radar data of the wrong variant and shape), then one
+/// through `next_frame`, and so on, and checks:
+///
+/// 1. `name()` is non-empty, the geometry's grid is non-empty, the extrinsics are finite;
+/// 2. no call errors or panics;
+/// 3. indices 0, 1, 2, …; timestamps finite and strictly increasing;
+/// 4. a cube has the geometry's (R, D, A) shape and finite values ≥ 0; ADC frames are non-empty,
+///    finite and all of one shape;
+/// 5. a LiDAR sweep has a finite time and finite points, and a stale sweep in the buffer is never
+///    passed off as the frame's (a frame without a sweep must clear it);
+/// 6. the odometry covers every frame's timestamp;
+/// 7. at the end: as many frames as `len_hint` said, and the end is sticky (`next_frame_into`
+///    keeps returning `Ok(false)` and leaves the buffer alone, `next_frame` returns `Ok(None)`).
+///
+/// [`check_sources_agree`] adds the check that the two paths give the same frames.
+pub fn check_source_with(
+    source: &mut dyn FrameSource,
+    options: &SourceCheckOptions,
+) -> Result<SourceReport, ConformanceFailure> {
+    let name = source.name().to_owned();
+    let mut failures = Vec::new();
+    if name.trim().is_empty() {
+        failures.push("name() is empty".to_owned());
+    }
+    let (r, a) = source.geometry().grid_shape();
+    if r == 0 || a == 0 {
+        failures.push(format!("geometry() has an empty grid ({r} × {a})"));
+    }
+    for (which, e) in [("radar", source.radar_extrinsic()), ("LiDAR", source.lidar_extrinsic())] {
+        if e.translation.vector.iter().chain(e.rotation.coords.iter()).any(|v| !v.is_finite()) {
+            failures.push(format!("{which} extrinsic is not finite"));
+        }
+    }
+    let mut report = SourceReport { name: name.clone(), ..SourceReport::default() };
+    let mut buffer = SensorFrame::empty();
+    let mut previous: Option<(usize, f64)> = None;
+    let mut adc_shape = None;
+    let limit = options.max_frames.unwrap_or(usize::MAX);
+    while report.frames < limit {
+        // Two frames through the buffer path, then one through `next_frame`, so that either
+        // path meets frames of every kind.
+        let use_into = report.frames % 3 != 2;
+        let frame = if use_into {
+            dirty_frame(&mut buffer, report.into_reused_buffer);
+            match catch_unwind(AssertUnwindSafe(|| source.next_frame_into(&mut buffer))) {
+                Ok(Ok(true)) => Some(buffer.clone()),
+                Ok(Ok(false)) => None,
+                Ok(Err(e)) => {
+                    failures.push(format!("next_frame_into after {} frame(s) failed: {e}", report.frames));
+                    break;
+                }
+                Err(_) => {
+                    failures.push(format!("next_frame_into after {} frame(s) panicked", report.frames));
+                    break;
+                }
+            }
+        } else {
+            match catch_unwind(AssertUnwindSafe(|| source.next_frame())) {
+                Ok(Ok(frame)) => frame,
+                Ok(Err(e)) => {
+                    failures.push(format!("next_frame after {} frame(s) failed: {e}", report.frames));
+                    break;
+                }
+                Err(_) => {
+                    failures.push(format!("next_frame after {} frame(s) panicked", report.frames));
+                    break;
+                }
+            }
+        };
+        let Some(frame) = frame else {
+            report.reached_end = true;
+            break;
+        };
+        let how = if use_into { "next_frame_into, reused dirty buffer" } else { "next_frame" };
+        check_frame(&*source, &frame, previous, &mut adc_shape, how, &mut failures);
+        previous = Some((frame.index, frame.timestamp));
+        report.frames += 1;
+        report.into_reused_buffer += usize::from(use_into);
+        match frame.radar {
+            RadarData::Cube(_) => report.cube_frames += 1,
+            RadarData::Adc(_) => report.adc_frames += 1,
+        }
+        report.with_lidar += usize::from(frame.lidar.is_some());
+    }
+    if !report.reached_end && options.max_frames.is_none() && failures.is_empty() {
+        failures.push("the source did not end".to_owned());
+    }
+    if report.reached_end {
+        if let Some(n) = source.len_hint() {
+            if n != report.frames {
+                failures.push(format!("len_hint() says {n} frames, the source gave {}", report.frames));
+            }
+        }
+        let before = buffer.clone();
+        for attempt in 1..=2 {
+            match catch_unwind(AssertUnwindSafe(|| source.next_frame_into(&mut buffer))) {
+                Ok(Ok(false)) => {}
+                Ok(Ok(true)) => failures.push(format!("next_frame_into call {attempt} after the end gave a frame")),
+                Ok(Err(e)) => failures.push(format!("next_frame_into call {attempt} after the end failed: {e}")),
+                Err(_) => failures.push(format!("next_frame_into call {attempt} after the end panicked")),
+            }
+        }
+        // NaN timestamps of the dirty buffer never compare equal; compare the rest.
+        if buffer.radar != before.radar || buffer.lidar != before.lidar || buffer.index != before.index {
+            failures.push("next_frame_into at the end changed the buffer".to_owned());
+        }
+        match catch_unwind(AssertUnwindSafe(|| source.next_frame())) {
+            Ok(Ok(None)) => {}
+            Ok(Ok(Some(_))) => failures.push("next_frame after the end gave a frame".to_owned()),
+            Ok(Err(e)) => failures.push(format!("next_frame after the end failed: {e}")),
+            Err(_) => failures.push("next_frame after the end panicked".to_owned()),
+        }
+    }
+    if failures.is_empty() {
+        Ok(report)
+    } else {
+        Err(ConformanceFailure { name, failures })
+    }
+}
+
+/// The buffer path agrees with the allocating one: `into` (read with `next_frame_into` into one
+/// reused buffer, dirty before every call) and `owned` (read with `next_frame`) must be two
+/// identically built sources, and every frame — index, timestamp, radar data bit for bit, LiDAR
+/// sweep — must be equal, and both must end together. Returns the number of frames compared.
+pub fn check_sources_agree(
+    into: &mut dyn FrameSource,
+    owned: &mut dyn FrameSource,
+    options: &SourceCheckOptions,
+) -> Result<usize, ConformanceFailure> {
+    let name = into.name().to_owned();
+    let mut failures = Vec::new();
+    let mut buffer = SensorFrame::empty();
+    let mut frames = 0usize;
+    let limit = options.max_frames.unwrap_or(usize::MAX);
+    while frames < limit {
+        dirty_frame(&mut buffer, frames);
+        let a = match catch_unwind(AssertUnwindSafe(|| into.next_frame_into(&mut buffer))) {
+            Ok(Ok(more)) => more,
+            Ok(Err(e)) => {
+                failures.push(format!("next_frame_into after {frames} frame(s) failed: {e}"));
+                break;
+            }
+            Err(_) => {
+                failures.push(format!("next_frame_into after {frames} frame(s) panicked"));
+                break;
+            }
+        };
+        let b = match catch_unwind(AssertUnwindSafe(|| owned.next_frame())) {
+            Ok(Ok(frame)) => frame,
+            Ok(Err(e)) => {
+                failures.push(format!("next_frame after {frames} frame(s) failed: {e}"));
+                break;
+            }
+            Err(_) => {
+                failures.push(format!("next_frame after {frames} frame(s) panicked"));
+                break;
+            }
+        };
+        match (a, b) {
+            (false, None) => break,
+            (true, None) => {
+                failures.push(format!("next_frame_into gave frame {} where next_frame had ended", buffer.index));
+                break;
+            }
+            (false, Some(f)) => {
+                failures.push(format!("next_frame_into ended where next_frame gave frame {}", f.index));
+                break;
+            }
+            (true, Some(f)) => {
+                let what = if buffer.index != f.index {
+                    Some("index")
+                } else if buffer.timestamp.to_bits() != f.timestamp.to_bits() {
+                    Some("timestamp")
+                } else if buffer.radar != f.radar {
+                    Some("radar data")
+                } else if buffer.lidar != f.lidar {
+                    Some("LiDAR sweep")
+                } else {
+                    None
+                };
+                if let Some(what) = what {
+                    failures.push(format!("frame {}: next_frame_into and next_frame differ in the {what}", f.index));
+                }
+            }
+        }
+        frames += 1;
+    }
+    if failures.is_empty() {
+        Ok(frames)
+    } else {
+        Err(ConformanceFailure { name, failures })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -506,6 +898,7 @@ mod tests {
         /// Misbehaviours to exercise the suite.
         panic_on_bad_shape: bool,
         drift: bool,
+        stale_log_odds: bool,
         frames_seen: usize,
     }
 
@@ -516,6 +909,7 @@ mod tests {
                 threshold: 30.0,
                 panic_on_bad_shape: false,
                 drift: false,
+                stale_log_odds: false,
                 frames_seen: 0,
             }
         }
@@ -528,7 +922,24 @@ mod tests {
         fn geometry(&self) -> &PolarGeometry {
             &self.geometry
         }
-        fn estimate(&mut self, input: &EstimatorInput<'_>) -> Result<Estimate> {
+        fn estimate_into(&mut self, input: &EstimatorInput<'_>, out: &mut Estimate) -> Result<()> {
+            let estimate = self.compute(input)?;
+            if self.stale_log_odds {
+                // Misbehaviour: leaves the reused buffer's log-odds as they were (fine on a fresh
+                // `Estimate::empty`, wrong on a reused one).
+                out.first_return = estimate.first_return;
+                out.grid = estimate.grid;
+                out.distribution = estimate.distribution;
+            } else {
+                *out = estimate;
+            }
+            Ok(())
+        }
+        fn reset(&mut self) {}
+    }
+
+    impl Threshold {
+        fn compute(&mut self, input: &EstimatorInput<'_>) -> Result<Estimate> {
             if self.panic_on_bad_shape {
                 assert_eq!(input.cube.dim(), self.geometry.cube_shape());
             }
@@ -544,7 +955,6 @@ mod tests {
             let grid = render_hard(&first_return);
             Ok(Estimate { first_return, grid, distribution: None, log_odds: None })
         }
-        fn reset(&mut self) {}
     }
 
     #[test]
@@ -576,9 +986,123 @@ mod tests {
         let failure = check_estimator(&mut drifting, &g).unwrap_err();
         assert!(failure.failures.iter().any(|f| f.contains("not deterministic")), "{failure}");
 
+        // Different results only on the buffer path (but deterministic): caught by check 5.
+        let mut sloppy = Threshold::new(&g);
+        sloppy.stale_log_odds = true;
+        let failure = check_estimator(&mut sloppy, &g).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("estimate_into on a reused buffer")), "{failure}");
+
         let mut wrong_geometry = Threshold::new(&PolarGeometry::radelft());
         let failure = check_estimator(&mut wrong_geometry, &g).unwrap_err();
         assert!(failure.failures.iter().any(|f| f.starts_with("geometry()")), "{failure}");
+    }
+
+    /// A tiny cube source: fixture cubes, a sweep on even frames; misbehaviours to exercise
+    /// the source suite.
+    struct Tiny {
+        geometry: PolarGeometry,
+        odometry: crate::odometry::OdometryTrack,
+        frames: usize,
+        next: usize,
+        keep_stale_lidar: bool,
+        restart_after_end: bool,
+        repeat_time_at: Option<usize>,
+    }
+
+    impl Tiny {
+        fn new(frames: usize) -> Self {
+            let odometry =
+                crate::odometry::OdometryTrack::new(vec![0.0, 10.0], vec![Isometry3::identity(); 2]).unwrap();
+            Tiny {
+                geometry: PolarGeometry::compact(),
+                odometry,
+                frames,
+                next: 0,
+                keep_stale_lidar: false,
+                restart_after_end: false,
+                repeat_time_at: None,
+            }
+        }
+    }
+
+    impl FrameSource for Tiny {
+        fn name(&self) -> &str {
+            "tiny"
+        }
+        fn geometry(&self) -> &PolarGeometry {
+            &self.geometry
+        }
+        fn next_frame_into(&mut self, frame: &mut SensorFrame) -> Result<bool> {
+            if self.next >= self.frames {
+                if self.restart_after_end {
+                    self.next = 0;
+                }
+                return Ok(false);
+            }
+            let k = self.next;
+            self.next += 1;
+            frame.index = k;
+            frame.timestamp = if self.repeat_time_at == Some(k) { (k - 1) as f64 * 0.1 } else { k as f64 * 0.1 };
+            let kind = fixtures::ALL[k % 3];
+            *frame.radar.reuse_cube(&self.geometry) = fixtures::cube(&self.geometry, kind);
+            if k % 2 == 0 {
+                frame.set_lidar(frame.timestamp + 0.01, &[[1.0, 2.0, 0.5, k as f32]])?;
+            } else if !self.keep_stale_lidar {
+                frame.lidar = None;
+            }
+            Ok(true)
+        }
+        fn odometry(&self) -> &crate::odometry::OdometryTrack {
+            &self.odometry
+        }
+        fn radar_extrinsic(&self) -> Isometry3<f64> {
+            Isometry3::identity()
+        }
+        fn lidar_extrinsic(&self) -> Isometry3<f64> {
+            Isometry3::identity()
+        }
+        fn len_hint(&self) -> Option<usize> {
+            Some(self.frames)
+        }
+    }
+
+    #[test]
+    fn a_well_behaved_source_passes() {
+        let report = check_source(&mut Tiny::new(5)).unwrap();
+        assert_eq!((report.frames, report.cube_frames, report.with_lidar, report.into_reused_buffer), (5, 5, 3, 4));
+        assert!(report.reached_end);
+        let n = check_sources_agree(&mut Tiny::new(5), &mut Tiny::new(5), &SourceCheckOptions::default()).unwrap();
+        assert_eq!(n, 5);
+        let short = check_source_with(&mut Tiny::new(5), &SourceCheckOptions { max_frames: Some(2) }).unwrap();
+        assert!(!short.reached_end);
+    }
+
+    #[test]
+    fn misbehaving_sources_fail_with_reasons() {
+        let mut stale = Tiny::new(4);
+        stale.keep_stale_lidar = true;
+        let failure = check_source(&mut stale).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("stale LiDAR sweep")), "{failure}");
+        let mut a = Tiny::new(4);
+        a.keep_stale_lidar = true;
+        let failure = check_sources_agree(&mut a, &mut Tiny::new(4), &SourceCheckOptions::default()).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("LiDAR sweep")), "{failure}");
+
+        let mut restarting = Tiny::new(3);
+        restarting.restart_after_end = true;
+        let failure = check_source(&mut restarting).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("after the end gave a frame")), "{failure}");
+
+        let mut repeating = Tiny::new(4);
+        repeating.repeat_time_at = Some(2);
+        let failure = check_source(&mut repeating).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.contains("frame 2") && f.contains("not after")), "{failure}");
+
+        let mut uncovered = Tiny::new(3);
+        uncovered.odometry =
+            crate::odometry::OdometryTrack::new(vec![0.05, 10.0], vec![Isometry3::identity(); 2]).unwrap();
+        let failure = check_source(&mut uncovered).unwrap_err();
+        assert!(failure.failures.iter().any(|f| f.starts_with("frame 0") && f.contains("odometry")), "{failure}");
     }
 
     #[test]

@@ -366,16 +366,17 @@ impl FrameSource for MockSource {
     fn geometry(&self) -> &PolarGeometry {
         &self.geometry
     }
-    fn next_frame(&mut self) -> Result<Option<SensorFrame>> {
-        let Some(cloud) = self.frames.get(self.next).cloned() else { return Ok(None) };
+    fn next_frame_into(&mut self, frame: &mut SensorFrame) -> Result<bool> {
+        let Some(cloud) = self.frames.get(self.next).cloned() else { return Ok(false) };
         let index = self.next;
         self.next += 1;
-        Ok(Some(SensorFrame {
+        *frame = SensorFrame {
             index,
             timestamp: index as f64 * 0.1,
             radar: RadarData::Cube(RdaCube::zeros(&self.geometry)),
             lidar: cloud.map(|cloud| LidarSweep { timestamp: index as f64 * 0.1, cloud }),
-        }))
+        };
+        Ok(true)
     }
     fn odometry(&self) -> &OdometryTrack {
         &self.odometry

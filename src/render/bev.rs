@@ -23,8 +23,8 @@ use crate::error::{Error, Result};
 use crate::first_return::FirstReturn;
 use crate::geometry::PolarGeometry;
 use crate::grid::{CellState, SoftGrid, ThreeStateGrid};
+use crate::grid_renderer::GridRenderer;
 use crate::render::polar::hard_state;
-use crate::renderer::GridRenderer;
 
 /// Largest BEV grid a spec may ask for (cells); a guard against a typo allocating gigabytes.
 pub const MAX_BEV_CELLS: usize = 1 << 26;

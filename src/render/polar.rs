@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::first_return::{FirstReturn, FirstReturnDistribution};
 use crate::geometry::PolarGeometry;
 use crate::grid::{CellState, SoftGrid, ThreeStateGrid};
-use crate::renderer::GridRenderer;
+use crate::grid_renderer::GridRenderer;
 
 /// The state of range bin `range_bin` in a column whose first return is `first_return`
 /// (R = no-hit): free before, occupied at, unknown after (eq. 3.35). A no-hit column has
@@ -19,17 +19,55 @@ pub fn hard_state(range_bin: usize, first_return: usize) -> CellState {
     STATES[usize::from(range_bin >= first_return) + usize::from(range_bin > first_return)]
 }
 
+/// What a **no-hit** column (first return = R) becomes in a hard rendering.
+///
+/// The thesis' hard rendering (eq. 3.36) makes it free everywhere ([`NoHit::Free`], the
+/// default): no return means nothing was there. A detector-based method such as `cfar-ism`
+/// evaluates with [`NoHit::Unknown`] instead: a column without a detection is not evidence of
+/// free space (thesis §3.2.2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoHit {
+    /// The whole column free (eq. 3.36).
+    #[default]
+    Free,
+    /// The whole column unknown.
+    Unknown,
+}
+
+impl NoHit {
+    /// The state every cell of a no-hit column gets.
+    pub fn state(self) -> CellState {
+        match self {
+            NoHit::Free => CellState::Free,
+            NoHit::Unknown => CellState::Unknown,
+        }
+    }
+}
+
 /// Hard rendering (thesis eqs. 3.35–3.36): free before the first return, occupied at it,
 /// unknown after; a no-hit column is entirely free. Output (R, A).
 pub fn render_hard(first_return: &FirstReturn) -> ThreeStateGrid {
+    render_hard_with(first_return, NoHit::Free)
+}
+
+/// Hard rendering with a choice for no-hit columns ([`NoHit`]); hit columns as in
+/// [`render_hard`]. Output (R, A).
+pub fn render_hard_with(first_return: &FirstReturn, no_hit: NoHit) -> ThreeStateGrid {
     let mut grid = ThreeStateGrid::filled(first_return.range_bins(), first_return.azimuth_bins(), CellState::Free);
-    fill_hard(first_return, &mut grid);
+    fill_hard(first_return, no_hit, &mut grid);
     grid
 }
 
 /// [`render_hard`] into a caller-owned (R, A) grid; no allocation. Errors if the grid's shape is
 /// not (R, A) of the first return.
 pub fn render_hard_into(first_return: &FirstReturn, out: &mut ThreeStateGrid) -> Result<()> {
+    render_hard_into_with(first_return, NoHit::Free, out)
+}
+
+/// [`render_hard_with`] into a caller-owned (R, A) grid; no allocation. Errors if the grid's
+/// shape is not (R, A) of the first return.
+pub fn render_hard_into_with(first_return: &FirstReturn, no_hit: NoHit, out: &mut ThreeStateGrid) -> Result<()> {
     let expected = (first_return.range_bins(), first_return.azimuth_bins());
     if out.dim() != expected {
         return Err(Error::shape(
@@ -38,17 +76,26 @@ pub fn render_hard_into(first_return: &FirstReturn, out: &mut ThreeStateGrid) ->
             format!("{:?}", out.dim()),
         ));
     }
-    fill_hard(first_return, out);
+    fill_hard(first_return, no_hit, out);
     Ok(())
 }
 
-fn fill_hard(first_return: &FirstReturn, out: &mut ThreeStateGrid) {
+fn fill_hard(first_return: &FirstReturn, no_hit: NoHit, out: &mut ThreeStateGrid) {
     let bins = first_return.bins();
-    // Row-major traversal: the output is written contiguously (A fastest).
+    // Row-major traversal: the output is written contiguously (A fastest). `hard_state` already
+    // makes a no-hit column free.
     for (range_bin, mut row) in out.cells.outer_iter_mut().enumerate() {
         for (cell, &t) in row.iter_mut().zip(bins) {
             *cell = hard_state(range_bin, t);
         }
+    }
+    if no_hit == NoHit::Free {
+        return;
+    }
+    let range_bins = first_return.range_bins();
+    let state = no_hit.state();
+    for (azimuth_bin, _) in bins.iter().enumerate().filter(|(_, &t)| t >= range_bins) {
+        out.cells.column_mut(azimuth_bin).fill(state);
     }
 }
 
@@ -134,16 +181,26 @@ fn fill_soft(distribution: &FirstReturnDistribution, out: &mut SoftGrid) {
 #[derive(Clone, Debug)]
 pub struct PolarRenderer {
     geometry: PolarGeometry,
+    no_hit: NoHit,
 }
 
 impl PolarRenderer {
-    /// A renderer for one geometry.
+    /// A renderer for one geometry; no-hit columns render free (eq. 3.36).
     pub fn new(geometry: &PolarGeometry) -> Self {
-        PolarRenderer { geometry: geometry.clone() }
+        PolarRenderer { geometry: geometry.clone(), no_hit: NoHit::Free }
+    }
+    /// The same renderer with another choice for no-hit columns in the hard rendering.
+    pub fn with_no_hit(mut self, no_hit: NoHit) -> Self {
+        self.no_hit = no_hit;
+        self
     }
     /// The geometry.
     pub fn geometry(&self) -> &PolarGeometry {
         &self.geometry
+    }
+    /// What a no-hit column becomes in the hard rendering.
+    pub fn no_hit(&self) -> NoHit {
+        self.no_hit
     }
     fn check_input(&self, what: &str, range_bins: usize, azimuth_bins: usize) -> Result<()> {
         let expected = self.geometry.grid_shape();
@@ -169,7 +226,7 @@ impl GridRenderer<FirstReturn> for PolarRenderer {
     }
     fn render_into(&self, input: &FirstReturn, out: &mut ThreeStateGrid) -> Result<()> {
         self.check_input("first return", input.range_bins(), input.azimuth_bins())?;
-        render_hard_into(input, out)
+        render_hard_into_with(input, self.no_hit, out)
     }
 }
 
@@ -192,6 +249,25 @@ impl GridRenderer<FirstReturnDistribution> for PolarRenderer {
 mod tests {
     use super::*;
     use ndarray::array;
+
+    #[test]
+    fn no_hit_choice_only_changes_no_hit_columns() {
+        let fr = FirstReturn::new(vec![1, 3, 0], 3).unwrap();
+        let free = render_hard(&fr);
+        let unknown = render_hard_with(&fr, NoHit::Unknown);
+        for r in 0..3 {
+            assert_eq!(free.cells[[r, 1]], CellState::Free);
+            assert_eq!(unknown.cells[[r, 1]], CellState::Unknown);
+            for a in [0, 2] {
+                assert_eq!(free.cells[[r, a]], unknown.cells[[r, a]]);
+                assert_eq!(free.cells[[r, a]], hard_state(r, fr.bins()[a]));
+            }
+        }
+        let mut out = ThreeStateGrid::filled(3, 3, CellState::Occupied);
+        render_hard_into_with(&fr, NoHit::Unknown, &mut out).unwrap();
+        assert_eq!(out, unknown);
+        assert!(render_hard_into_with(&fr, NoHit::Unknown, &mut ThreeStateGrid::filled(2, 3, CellState::Free)).is_err());
+    }
 
     #[test]
     fn soft_column_matches_equations() {

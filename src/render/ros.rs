@@ -17,9 +17,9 @@ use crate::error::Result;
 use crate::first_return::FirstReturn;
 use crate::geometry::PolarGeometry;
 use crate::grid::{CellState, ThreeStateGrid};
+use crate::grid_renderer::GridRenderer;
 use crate::render::bev::{BevGrid, BevRenderer, BevSpec};
 use crate::render::polar::hard_state;
-use crate::renderer::GridRenderer;
 
 /// ROS value of an unknown cell.
 pub const ROS_UNKNOWN: i8 = -1;

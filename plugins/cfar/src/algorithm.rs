@@ -4,8 +4,9 @@
 use nalgebra::Isometry3;
 use ndarray::Array2;
 use radar_ogm::accumulate::LogOddsAccumulator;
-use radar_ogm::convert::{log_odds_to_states, nearest_occupied};
-use radar_ogm::{CellState, Estimate, EstimatorInput, FirstReturn, OccupancyEstimator, PolarGeometry, ThreeStateGrid};
+use radar_ogm::convert::{log_odds_to_states_into, nearest_occupied_into};
+use radar_ogm::render::{render_hard_into_with, NoHit};
+use radar_ogm::{CellState, Estimate, EstimatorInput, OccupancyEstimator, PolarGeometry, ThreeStateGrid};
 
 use crate::error::CfarIsmError;
 use crate::ism::InverseSensorModel;
@@ -18,15 +19,19 @@ pub const NAME: &str = "cfar-ism";
 /// Two-stage OS-CFAR → per-frame ISM → K-frame odometry-compensated log-odds accumulation →
 /// three states → first return.
 ///
-/// Per frame ([`OccupancyEstimator::estimate`]):
+/// Per frame ([`OccupancyEstimator::estimate_into`]; after the first frame into a reused
+/// [`Estimate`] it allocates nothing — the plans, the K-frame ring buffer and the scratch grids
+/// are built once):
 /// 1. 2-D OS-CFAR on the Doppler-integrated power map; 1-D OS-CFAR along each candidate's
 ///    Doppler spectrum; per column the nearest confirmed detection is the first hit.
 /// 2. ISM evidence (log-odds) in the current radar frame.
 /// 3. Push it with the radar pose (world ← radar, [`EstimatorInput::radar_pose`]) into a
 ///    [`LogOddsAccumulator`] of the last K frames; warp all into the current frame, sum, clamp.
 /// 4. Threshold into free / occupied / unknown; the nearest occupied cell per column is the first
-///    return (none → no-hit); the grid is the rendered first return (no-hit columns unknown by
-///    default, the thesis' configuration) or the thresholded states.
+///    return (none → no-hit); the grid is the rendered first return (the core's hard renderer,
+///    [`render_hard_into_with`], no-hit columns unknown by default, the thesis' configuration)
+///    or the thresholded states. The accumulated log-odds are written into the estimate's
+///    `log_odds` buffer; there is no distribution.
 ///
 /// History is reset, with a `log::warn!`, when the time step exceeds `max_gap_s`, when time does
 /// not increase, or when the pose is missing (a frame without a pose is estimated on its own and
@@ -40,7 +45,8 @@ pub struct CfarIsm {
     accumulator: LogOddsAccumulator,
     first_hits: Vec<usize>,
     evidence: Array2<f32>,
-    accumulated: Array2<f32>,
+    /// Thresholded states, scratch for [`GridOutput::FirstReturn`].
+    states: ThreeStateGrid,
     /// Whether the stored history came from frames without a pose.
     poseless_history: bool,
 }
@@ -82,7 +88,7 @@ impl CfarIsm {
             detector,
             first_hits: vec![r; a],
             evidence: Array2::zeros((r, a)),
-            accumulated: Array2::zeros((r, a)),
+            states: ThreeStateGrid::filled(r, a, CellState::Unknown),
             poseless_history: false,
         })
     }
@@ -111,7 +117,7 @@ impl CfarIsm {
         self.accumulator.reset();
     }
 
-    fn step(&mut self, input: &EstimatorInput<'_>) -> Result<Estimate, CfarIsmError> {
+    fn step(&mut self, input: &EstimatorInput<'_>, out: &mut Estimate) -> Result<(), CfarIsmError> {
         input.cube.check_geometry(&self.geometry)?;
         let t = input.timestamp;
         if !t.is_finite() {
@@ -147,39 +153,38 @@ impl CfarIsm {
         self.detector.first_hits_into(input.cube.view(), &mut self.first_hits)?;
         self.ism.evidence_into(&self.first_hits, self.evidence.view_mut())?;
         self.accumulator.push(self.evidence.view(), &pose, t)?;
-        self.accumulator.accumulate_into(self.accumulated.view_mut())?;
-        let states = log_odds_to_states(&self.accumulated, &self.params.thresholds)?;
-        let first_return = nearest_occupied(&states);
-        let grid = match self.params.grid {
-            GridOutput::Thresholded => states,
-            GridOutput::FirstReturn => render_first_return(&first_return, self.params.no_hit),
+        // Everything below writes into `out`'s own buffers (reused when their shape fits).
+        let (r, a) = self.geometry.grid_shape();
+        out.prepare(&self.geometry);
+        out.distribution = None;
+        self.accumulator.accumulate_into(out.log_odds_buffer(r, a).view_mut())?;
+        // Field borrows (not a method call), so the grid and first return stay writable.
+        let accumulated = match out.log_odds.as_ref() {
+            Some(l) => l.view(),
+            None => {
+                return Err(radar_ogm::Error::shape("cfar-ism log-odds buffer", format!("({r}, {a})"), "none").into())
+            }
         };
-        Ok(Estimate { first_return, grid, distribution: None, log_odds: Some(self.accumulated.clone()) })
+        match self.params.grid {
+            GridOutput::Thresholded => {
+                log_odds_to_states_into(accumulated, &self.params.thresholds, &mut out.grid)?;
+                nearest_occupied_into(&out.grid, &mut out.first_return);
+            }
+            GridOutput::FirstReturn => {
+                log_odds_to_states_into(accumulated, &self.params.thresholds, &mut self.states)?;
+                nearest_occupied_into(&self.states, &mut out.first_return);
+                render_hard_into_with(&out.first_return, no_hit_state(self.params.no_hit), &mut out.grid)?;
+            }
+        }
+        Ok(())
     }
 }
 
-/// Hard render of a first return: free before, occupied at, unknown behind; a no-hit column is
-/// all `no_hit`.
-pub fn render_first_return(first_return: &FirstReturn, no_hit: NoHitRendering) -> ThreeStateGrid {
-    let (r, a) = (first_return.range_bins(), first_return.azimuth_bins());
-    let no_hit_state = match no_hit {
-        NoHitRendering::Unknown => CellState::Unknown,
-        NoHitRendering::Free => CellState::Free,
-    };
-    let bins = first_return.bins();
-    ThreeStateGrid {
-        cells: Array2::from_shape_fn((r, a), |(row, col)| {
-            let hit = bins[col];
-            if hit >= r {
-                no_hit_state
-            } else if row < hit {
-                CellState::Free
-            } else if row == hit {
-                CellState::Occupied
-            } else {
-                CellState::Unknown
-            }
-        }),
+/// The core renderer's no-hit choice for the plugin's parameter.
+fn no_hit_state(no_hit: NoHitRendering) -> NoHit {
+    match no_hit {
+        NoHitRendering::Unknown => NoHit::Unknown,
+        NoHitRendering::Free => NoHit::Free,
     }
 }
 
@@ -190,8 +195,8 @@ impl OccupancyEstimator for CfarIsm {
     fn geometry(&self) -> &PolarGeometry {
         &self.geometry
     }
-    fn estimate(&mut self, input: &EstimatorInput<'_>) -> radar_ogm::Result<Estimate> {
-        self.step(input).map_err(Into::into)
+    fn estimate_into(&mut self, input: &EstimatorInput<'_>, out: &mut Estimate) -> radar_ogm::Result<()> {
+        self.step(input, out).map_err(Into::into)
     }
     fn reset(&mut self) {
         self.accumulator.reset();

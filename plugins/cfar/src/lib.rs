@@ -34,7 +34,7 @@ pub mod ism;
 pub mod oscfar;
 pub mod params;
 
-pub use algorithm::{render_first_return, CfarIsm, NAME};
+pub use algorithm::{CfarIsm, NAME};
 pub use error::CfarIsmError;
 pub use ism::InverseSensorModel;
 pub use oscfar::{threshold_factor, OsCfar1d, OsCfar2d, TwoStageDetector};

@@ -19,8 +19,7 @@ use radar_ogm::adc::AdcFrame;
 use radar_ogm::cube::RdaCube;
 use radar_ogm::geometry::{PolarGeometry, SensorConfig};
 use radar_ogm::odometry::OdometryTrack;
-use radar_ogm::pointcloud::PointCloud;
-use radar_ogm::source::{FrameSource, LidarSweep, RadarData, SensorFrame};
+use radar_ogm::source::{FrameSource, SensorFrame};
 
 use crate::config::{RadarLevel, SimConfig};
 use crate::ego::{EgoState, EgoTrajectory};
@@ -234,31 +233,31 @@ impl FrameSource for SimSource {
     fn geometry(&self) -> &PolarGeometry {
         &self.geometry
     }
-    fn next_frame(&mut self) -> radar_ogm::Result<Option<SensorFrame>> {
+    fn next_frame_into(&mut self, frame: &mut SensorFrame) -> radar_ogm::Result<bool> {
         if self.next >= self.config.frames {
-            return Ok(None);
+            return Ok(false);
         }
         let k = self.next;
-        let radar = match self.config.radar_level {
+        // Advance first: a frame whose synthesis fails is lost, the next call yields k + 1.
+        self.next += 1;
+        frame.index = k;
+        frame.timestamp = self.frame_time(k);
+        match self.config.radar_level {
             RadarLevel::Cube => {
-                let mut cube = RdaCube::zeros(&self.geometry);
-                self.render_frame(k, Some(&mut cube), None)?;
-                RadarData::Cube(cube)
+                let cube = frame.radar.reuse_cube(&self.geometry);
+                self.render_frame(k, Some(cube), None)?;
             }
             RadarLevel::Adc => {
-                let mut adc = AdcFrame::zeros(&self.sensor);
-                self.render_frame(k, None, Some(&mut adc))?;
-                RadarData::Adc(adc)
+                let adc = frame.radar.reuse_adc(&self.sensor);
+                self.render_frame(k, None, Some(adc))?;
             }
-        };
-        let lidar = match self.last_lidar_points() {
-            Some(points) => {
-                Some(LidarSweep { timestamp: self.lidar_time(k), cloud: PointCloud::new(points.to_vec())? })
-            }
-            None => None,
-        };
-        self.next += 1;
-        Ok(Some(SensorFrame { index: k, timestamp: self.frame_time(k), radar, lidar }))
+        }
+        let lidar_time = self.lidar_time(k);
+        match self.last_lidar_points() {
+            Some(points) => frame.set_lidar(lidar_time, points)?,
+            None => frame.lidar = None,
+        }
+        Ok(true)
     }
     fn odometry(&self) -> &OdometryTrack {
         &self.odometry

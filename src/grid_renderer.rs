@@ -1,4 +1,6 @@
-//! [`GridRenderer`]: a first-return representation → a grid in some output space.
+//! [`GridRenderer`]: the renderer **trait** — a first-return representation → a grid in some
+//! output space. The implementations, and the rendering functions they call, live in
+//! [`render`](crate::render) (`src/render/`).
 //!
 //! Shipped renderers:
 //!
