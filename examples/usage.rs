@@ -1,10 +1,12 @@
 //! The README's usage example: simulate a short sequence, label it from LiDAR, run the
-//! classical estimator built by name from the registry, and print the metrics.
+//! classical estimator built by name from the registry through the frame pipeline, and print
+//! the metrics, the time per stage and the skipped frames.
 //!
 //! `cargo run --release --example usage`
 
 use radar_ogm::labels::{LabelParams, Labeler};
-use radar_ogm::metrics::{Evaluator, MetricsReport, SequenceMetrics};
+use radar_ogm::metrics::MetricsReport;
+use radar_ogm::pipeline::Pipeline;
 use radar_ogm::prelude::*;
 use radar_ogm_sim::{SimConfig, SimSource};
 
@@ -14,20 +16,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut registry = EstimatorRegistry::new();
     radar_ogm_cfar::register(&mut registry);
     let mut estimator = registry.build_from_json(r#"{"kind": "cfar-ism"}"#, &geometry)?;
-    let mut labeler = Labeler::new(LabelParams::default(), geometry.clone())?;
+    let mut labeler = Labeler::new(LabelParams::default(), geometry.clone())?; // LiDAR supervision
     labeler.set_radar_from_lidar(source.radar_extrinsic().inverse() * source.lidar_extrinsic());
-    let (evaluator, mut sequence) = (Evaluator::for_geometry(&geometry)?, SequenceMetrics::new(estimator.name()));
-    while let Some(frame) = source.next_frame()? {
-        let (RadarData::Cube(cube), Some(sweep)) = (&frame.radar, &frame.lidar) else { continue };
-        let target = labeler.label_sweep(&sweep.cloud)?.first_return; // LiDAR supervision
-        let input = EstimatorInput::new(cube, frame.timestamp)
-            .with_pose(source.odometry().pose_at(frame.timestamp)?)
-            .with_extrinsic(source.radar_extrinsic());
-        let estimate = estimator.estimate(&input)?; // first return + three-state grid
-        sequence.push(evaluator.estimate(&estimate, &target)?);
-    }
-    let mut report = MetricsReport::new(geometry.name());
-    report.push_sequence(&sequence)?;
-    println!("{report}");
+    // source → (frontend, for ADC frames) → estimator → metrics; every skipped frame is counted.
+    let report = Pipeline::new(&mut *estimator, &mut labeler).run(&mut source)?;
+    let mut table = MetricsReport::new(geometry.name());
+    table.push(report.summary()?);
+    println!("{table}");
+    println!("per frame: {}", report.mean_times());
+    print!("{}", report.skip_summary());
     Ok(())
 }

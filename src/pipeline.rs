@@ -16,8 +16,9 @@
 //!
 //! A frame either reaches the metrics ([`FrameRecord`]) or is counted as skipped with a typed
 //! [`SkipReason`] ([`SkippedFrame`]); there is no silent `continue`. After a skipped frame the next
-//! frame is processed normally. A [`FrameEvent`] callback sees every frame as it finishes (the
-//! CLI puts a progress bar on it; a comparison can keep the estimates).
+//! frame is processed normally. A [`FrameEvent`] callback ([`Pipeline::run_with`]) sees every
+//! frame as it finishes (the CLI puts a progress bar on it; a comparison can keep the
+//! estimates).
 //!
 //! # Buffers
 //!
@@ -187,8 +188,10 @@ pub enum SkipReason {
     /// The frame's timestamp is not finite or not after the previous frame's.
     TimeNotIncreasing {
         /// The previous frame's timestamp, s (NaN for the first frame).
+        #[serde(with = "any_f64")]
         previous: f64,
         /// This frame's timestamp, s.
+        #[serde(with = "any_f64")]
         timestamp: f64,
     },
     /// The frame carries ADC samples and the pipeline has no frontend.
@@ -210,16 +213,20 @@ pub enum SkipReason {
         /// The first offending cell, `(range r, doppler d, azimuth a)`.
         location: String,
         /// Its value.
+        #[serde(with = "any_f64")]
         value: f64,
     },
     /// No vehicle pose: the frame's time lies outside the source's odometry track (only with
     /// [`PipelineOptions::require_pose`]).
     PoseOutsideOdometry {
         /// The frame's timestamp, s.
+        #[serde(with = "any_f64")]
         timestamp: f64,
         /// First pose time, s.
+        #[serde(with = "any_f64")]
         start: f64,
         /// Last pose time, s.
+        #[serde(with = "any_f64")]
         end: f64,
     },
     /// The estimator returned an error.
@@ -468,8 +475,10 @@ pub struct SkippedFrame {
     /// Frame index (for a source failure: the index the frame would have had, previous + 1).
     pub index: usize,
     /// Radar timestamp, s (NaN when the source failed before giving one).
+    #[serde(with = "any_f64")]
     pub timestamp: f64,
-    /// Whether the estimator saw the frame (skipped after estimation: labels or metrics).
+    /// Whether the frame was given to the estimator (skipped at or after estimation: estimator
+    /// error, labels, metrics).
     pub estimated: bool,
     /// Why.
     pub reason: SkipReason,
@@ -579,7 +588,7 @@ pub enum FrameOutcome<'e> {
     },
 }
 
-/// One finished frame, passed to the callback of [`Pipeline::on_frame`].
+/// One finished frame, passed to the callback of [`Pipeline::run_with`].
 #[derive(Debug)]
 pub struct FrameEvent<'e> {
     /// Frames handled so far in this run, this one included.
@@ -594,8 +603,6 @@ pub struct FrameEvent<'e> {
     pub outcome: FrameOutcome<'e>,
 }
 
-type FrameCallback<'a> = Box<dyn FnMut(&FrameEvent<'_>) + 'a>;
-
 /// Drives frames from a source through an optional frontend, an estimator and the metrics
 /// (module docs).
 ///
@@ -605,8 +612,7 @@ type FrameCallback<'a> = Box<dyn FnMut(&FrameEvent<'_>) + 'a>;
 /// # fn demo(source: &mut dyn FrameSource, estimator: &mut dyn OccupancyEstimator,
 /// #         labels: &mut SceneLabels) -> radar_ogm::Result<()> {
 /// let report = Pipeline::new(estimator, labels)
-///     .on_frame(|event| eprintln!("{}/{:?}", event.done, event.total))
-///     .run(source)?;
+///     .run_with(source, |event| eprintln!("{}/{:?}", event.done, event.total))?;
 /// println!("{}", report.skip_summary());
 /// # Ok(()) }
 /// ```
@@ -615,7 +621,6 @@ pub struct Pipeline<'a> {
     labels: &'a mut dyn LabelSource,
     frontend: Option<&'a mut dyn RadarFrontend>,
     options: PipelineOptions,
-    on_frame: Option<FrameCallback<'a>>,
     frame: SensorFrame,
     cube: RdaCube,
     estimate: Estimate,
@@ -632,28 +637,22 @@ impl<'a> Pipeline<'a> {
             labels,
             frontend: None,
             options: PipelineOptions::default(),
-            on_frame: None,
             frame: SensorFrame::empty(),
             cube: RdaCube::default(),
             estimate,
             target: FirstReturn::all_no_hit(a, r),
         }
     }
-    /// Turn ADC frames into cubes with this frontend (`None`: ADC frames are skipped with
-    /// [`SkipReason::AdcWithoutFrontend`]).
-    pub fn frontend(mut self, frontend: Option<&'a mut dyn RadarFrontend>) -> Self {
-        self.frontend = frontend;
+    /// Turn ADC frames into cubes with this frontend (without one, ADC frames are skipped with
+    /// [`SkipReason::AdcWithoutFrontend`]). A plain `&mut` rather than an `Option` so that a
+    /// frontend of any borrow coerces; with an `Option`, call it under `if let Some(f)`.
+    pub fn frontend(mut self, frontend: &'a mut dyn RadarFrontend) -> Self {
+        self.frontend = Some(frontend);
         self
     }
     /// Set the options.
     pub fn options(mut self, options: PipelineOptions) -> Self {
         self.options = options;
-        self
-    }
-    /// Call `callback` after every frame, processed or skipped (progress bars, keeping
-    /// estimates).
-    pub fn on_frame(mut self, callback: impl FnMut(&FrameEvent<'_>) + 'a) -> Self {
-        self.on_frame = Some(Box::new(callback));
         self
     }
 
@@ -677,6 +676,16 @@ impl<'a> Pipeline<'a> {
     /// or beyond a single frame: mismatched geometries, a label source that refuses the source,
     /// an empty valid mask, or a source failing `max_consecutive_source_errors` frames in a row.
     pub fn run(&mut self, source: &mut dyn FrameSource) -> Result<PipelineReport> {
+        self.run_with(source, |_| {})
+    }
+
+    /// [`run`](Self::run), calling `on_frame` after every frame, processed or skipped (a
+    /// progress bar; keeping estimates, which are valid only during the call).
+    pub fn run_with(
+        &mut self,
+        source: &mut dyn FrameSource,
+        mut on_frame: impl FnMut(&FrameEvent<'_>),
+    ) -> Result<PipelineReport> {
         self.check_geometries(source)?;
         self.labels.begin(source)?;
         let evaluator = Evaluator::new(self.estimator.geometry(), self.labels.valid_mask()?)?;
@@ -698,11 +707,9 @@ impl<'a> Pipeline<'a> {
         let mut previous_time = f64::NAN;
         let mut next_index = 0usize;
         let mut consecutive_source_errors = 0usize;
-        let Pipeline { estimator, labels, frontend, options, on_frame, frame, cube, estimate, target } = self;
+        let Pipeline { estimator, labels, frontend, options, frame, cube, estimate, target } = self;
         let mut notify = |report: &PipelineReport, index: usize, timestamp: f64, outcome: FrameOutcome<'_>| {
-            if let Some(callback) = on_frame.as_mut() {
-                callback(&FrameEvent { done: report.frames_seen(), total, index, timestamp, outcome });
-            }
+            on_frame(&FrameEvent { done: report.frames_seen(), total, index, timestamp, outcome });
         };
         loop {
             if options.max_frames.is_some_and(|m| report.frames_seen() >= m) {
@@ -809,6 +816,46 @@ impl<'a> Pipeline<'a> {
     }
 }
 
+/// Serde for an f64 that may be NaN or infinite (a NaN cube value, an unknown timestamp): a JSON
+/// number when finite, else the string `"NaN"`, `"inf"` or `"-inf"` — plain serde_json would
+/// write `null` and then refuse to read it back.
+mod any_f64 {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+        if value.is_finite() {
+            serializer.serialize_f64(*value)
+        } else if value.is_nan() {
+            serializer.serialize_str("NaN")
+        } else if *value > 0.0 {
+            serializer.serialize_str("inf")
+        } else {
+            serializer.serialize_str("-inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Number(f64),
+        Text(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+        match Repr::deserialize(deserializer)? {
+            Repr::Number(v) => Ok(v),
+            Repr::Text(t) => match t.as_str() {
+                "NaN" => Ok(f64::NAN),
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                other => Err(serde::de::Error::custom(format!(
+                    "expected a number, \"NaN\", \"inf\" or \"-inf\", got {other:?}"
+                ))),
+            },
+        }
+    }
+}
+
 fn ms_since(clock: Instant) -> f64 {
     clock.elapsed().as_secs_f64() * 1e3
 }
@@ -912,4 +959,57 @@ fn process_frame(
     let metrics = evaluator.estimate(estimate, target);
     times.evaluate_ms = ms_since(clock);
     metrics.map_err(|e| (SkipReason::EvaluationFailed { message: e.to_string() }, true))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reports_round_trip_through_json_with_non_finite_values() {
+        let report = PipelineReport {
+            source: "s".into(),
+            estimator: "e".into(),
+            labels: "scene".into(),
+            geometry: "compact".into(),
+            frames: vec![],
+            skipped: vec![
+                SkippedFrame {
+                    index: 0,
+                    timestamp: f64::NAN,
+                    estimated: false,
+                    reason: SkipReason::SourceFailed { message: "gone".into() },
+                },
+                SkippedFrame {
+                    index: 1,
+                    timestamp: 0.1,
+                    estimated: false,
+                    reason: SkipReason::InvalidCubeValue {
+                        location: "(range 1, doppler 2, azimuth 3)".into(),
+                        value: f64::NEG_INFINITY,
+                    },
+                },
+                SkippedFrame {
+                    index: 2,
+                    timestamp: 0.2,
+                    estimated: false,
+                    reason: SkipReason::TimeNotIncreasing { previous: f64::NAN, timestamp: f64::INFINITY },
+                },
+            ],
+        };
+        let json = report.to_json().unwrap();
+        assert!(json.contains("\"reason\": \"invalid-cube-value\"") && json.contains("\"-inf\""), "{json}");
+        let back: PipelineReport = serde_json::from_str(&json).unwrap();
+        assert!(back.skipped[0].timestamp.is_nan());
+        assert_eq!(back.skipped[1], report.skipped[1]);
+        assert!(matches!(back.skipped[2].reason, SkipReason::TimeNotIncreasing { previous, timestamp }
+            if previous.is_nan() && timestamp == f64::INFINITY));
+        assert_eq!(back.skip_counts().len(), 3);
+        let text = back.skip_summary().to_string();
+        assert!(
+            text.contains("3 frame(s) seen: 0 evaluated, 3 skipped") && text.contains("source-failed: 1"),
+            "{text}"
+        );
+        assert!(back.summary().is_err(), "no processed frame: no sequence means");
+    }
 }

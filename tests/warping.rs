@@ -223,3 +223,58 @@ fn nonzero_row_skipping_is_exact() {
         .unwrap();
     assert!(out.iter().all(|&v| v == 2.0));
 }
+
+/// The warping convention against the simulator (moved here from the cfar plugin's
+/// `warp_labels_on_sim` example, which used no CFAR code): LiDAR-derived first-return labels of
+/// frame t−5, warped into frame t with the simulated (noisy) odometry interpolated at the radar
+/// timestamps times the radar extrinsic, overlap the labels of frame t better than the unwarped
+/// labels and than labels warped with the inverse transform. Overlap: occupied label cells of
+/// frame t hit within ±1 range bin by warped occupied cells of frame t−5, summed over frames.
+#[test]
+fn warped_lidar_labels_align_on_the_simulator() {
+    use radar_ogm::labels::{LabelParams, Labeler};
+    use radar_ogm::{FirstReturn, FrameSource};
+    use radar_ogm_sim::scene::Preset;
+    use radar_ogm_sim::{SimConfig, SimSource};
+
+    let config =
+        SimConfig { geometry: "compact".into(), preset: Preset::UrbanCanyon, frames: 20, ..SimConfig::default() };
+    let mut source = SimSource::new(config).unwrap();
+    let g = source.geometry().clone();
+    let (r, a) = g.grid_shape();
+    let mut labeler = Labeler::new(LabelParams::default(), g.clone()).unwrap();
+    labeler.set_radar_from_lidar(source.radar_extrinsic().inverse() * source.lidar_extrinsic());
+    let extrinsic = source.radar_extrinsic();
+    let warper = PolarWarper::new(&g);
+    let occupied = |fr: &FirstReturn| Array2::from_shape_fn((r, a), |(i, k)| f32::from(fr.bins()[k] == i));
+    let mut history: Vec<(FirstReturn, Isometry3<f64>)> = Vec::new();
+    let (mut warped, mut unwarped, mut inverse, mut compared) = (0.0, 0.0, 0.0, 0);
+    while let Some(frame) = source.next_frame().unwrap() {
+        let sweep = frame.lidar.as_ref().expect("the simulator's LiDAR is on by default");
+        let label = labeler.label_sweep(&sweep.cloud).unwrap().first_return;
+        let pose = source.odometry().pose_at(frame.timestamp).unwrap() * extrinsic;
+        if history.len() >= 5 {
+            let (old, old_pose) = &history[history.len() - 5];
+            let src = occupied(old);
+            let t = PolarWarper::source_from_target(old_pose, &pose);
+            let score = |m: &Array2<f32>| -> f64 {
+                (0..a)
+                    .filter_map(|k| label.get(k).map(|b| (k, b)))
+                    .map(|(k, b)| (b.saturating_sub(1)..=(b + 1).min(r - 1)).map(|i| m[[i, k]] as f64).sum::<f64>())
+                    .sum()
+            };
+            let mut out = Array2::zeros((r, a));
+            warper.warp_into(src.view(), &t, 0.0, out.view_mut()).unwrap();
+            warped += score(&out);
+            unwarped += score(&src);
+            warper.warp_into(src.view(), &t.inverse(), 0.0, out.view_mut()).unwrap();
+            inverse += score(&out);
+            compared += 1;
+        }
+        history.push((label, pose));
+    }
+    println!("overlap of 5-frame-old labels, {compared} frames: warped {warped:.1}, unwarped {unwarped:.1}, inverse {inverse:.1}");
+    assert_eq!(compared, 15);
+    assert!(warped > unwarped, "warping must align old labels better than not warping ({warped} vs {unwarped})");
+    assert!(warped > inverse, "the forward transform must beat its inverse ({warped} vs {inverse})");
+}

@@ -26,6 +26,8 @@ enum Command {
     Label(cmd::label::Args),
     /// Two-stage OS-CFAR detection on a cube, or the 2-D stage on a power map.
     Detect(cmd::detect::Args),
+    /// Run an estimator over a scene folder and print its metrics and skipped frames.
+    Evaluate(cmd::evaluate::Args),
 }
 
 fn main() {
@@ -38,6 +40,7 @@ fn main() {
         Command::Ground(a) => cmd::ground::run(a),
         Command::Label(a) => cmd::label::run(a),
         Command::Detect(a) => cmd::detect::run(a),
+        Command::Evaluate(a) => cmd::evaluate::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

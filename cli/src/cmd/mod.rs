@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod detect;
+pub mod evaluate;
 pub mod frontend;
 pub mod ground;
 pub mod label;

@@ -9,14 +9,23 @@
 //! * `accumulate25_radelft` — warping and summing 25 stored frames.
 //! * `frame_step_radelft` — the whole per-frame `CfarIsm::estimate` with a full 25-frame history
 //!   (the same figures in CPU time as well as wall time: `examples/frame_cpu_time.rs`):
-//!   Doppler integration, both CFAR stages, ISM, accumulation, thresholding, first return.
+//!   Doppler integration, both CFAR stages, ISM, accumulation, thresholding, first return. It
+//!   returns a new `Estimate` per frame (the allocating path).
+//! * `frame_step_into_radelft` — the same step through `estimate_into` into one reused
+//!   `Estimate` (no allocation per frame; `tests/no_alloc.rs` counts it). After the criterion
+//!   runs, both paths are timed again in this process, interleaved, and the ratio is printed
+//!   (`estimate_into` vs `estimate`).
+//!
+//! Run one group: `cargo bench -p radar-ogm-cfar --bench cfar -- frame`.
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use std::time::Instant;
+
+use criterion::{black_box, Criterion};
 use nalgebra::Isometry3;
 use ndarray::{Array2, Array3};
 use radar_ogm::accumulate::{LogOddsAccumulator, LogOddsBounds};
 use radar_ogm::warp::PolarWarper;
-use radar_ogm::{EstimatorInput, OccupancyEstimator, PolarGeometry, RdaCube};
+use radar_ogm::{Estimate, EstimatorInput, OccupancyEstimator, PolarGeometry, RdaCube};
 use radar_ogm_cfar::oscfar::detect_2d_reference;
 use radar_ogm_cfar::{CfarIsm, CfarIsmParams, OsCfar2d, OsCfar2dParams};
 use rand::{Rng, SeedableRng};
@@ -88,24 +97,70 @@ fn bench(c: &mut Criterion) {
     c.bench_function("accumulate25_radelft", |b| b.iter(|| acc.accumulate_into(out.view_mut()).unwrap()));
 
     let cubes = [cube(&g, 4), cube(&g, 5)];
-    let mut est = CfarIsm::new(CfarIsmParams::default(), &g).unwrap();
-    let mut frame = 0usize;
-    let mut step = |est: &mut CfarIsm| {
+    let input = |frame: usize| {
         let t = frame as f64 * 0.1;
         let pose = Isometry3::translation(0.6 * frame as f64, 0.0, 0.0);
-        let input = EstimatorInput::new(&cubes[frame % 2], t).with_pose(pose);
-        frame += 1;
-        est.estimate(&input).unwrap()
+        EstimatorInput::new(&cubes[frame % 2], t).with_pose(pose)
     };
+    let mut est = CfarIsm::new(CfarIsmParams::default(), &g).unwrap();
+    let mut frame = 0usize;
+    let mut out = Estimate::empty(&g);
     for _ in 0..25 {
-        step(&mut est);
+        est.estimate_into(&input(frame), &mut out).unwrap();
+        frame += 1;
     }
     assert_eq!(est.frames_stored(), 25);
     let mut group = c.benchmark_group("frame");
     group.sample_size(20);
-    group.bench_function("frame_step_radelft", |b| b.iter(|| black_box(step(&mut est))));
+    group.bench_function("frame_step_radelft", |b| {
+        b.iter(|| {
+            frame += 1;
+            black_box(est.estimate(&input(frame)).unwrap())
+        })
+    });
+    group.bench_function("frame_step_into_radelft", |b| {
+        b.iter(|| {
+            frame += 1;
+            est.estimate_into(&input(frame), &mut out).unwrap();
+            black_box(&out);
+        })
+    });
     group.finish();
+    c.final_summary();
+
+    // Same-process ratio: the two paths interleaved (so drift in machine load hits both), the
+    // median of per-round means.
+    let rounds = 7;
+    let per_round = 5;
+    let (mut alloc_ms, mut into_ms) = (Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        let start = Instant::now();
+        for _ in 0..per_round {
+            frame += 1;
+            black_box(est.estimate(&input(frame)).unwrap());
+        }
+        alloc_ms.push(start.elapsed().as_secs_f64() * 1e3 / per_round as f64);
+        let start = Instant::now();
+        for _ in 0..per_round {
+            frame += 1;
+            est.estimate_into(&input(frame), &mut out).unwrap();
+            black_box(&out);
+        }
+        into_ms.push(start.elapsed().as_secs_f64() * 1e3 / per_round as f64);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (a, i) = (median(&mut alloc_ms), median(&mut into_ms));
+    println!(
+        "radelft frame step, K = 25: estimate {a:.2} ms, estimate_into {i:.2} ms → estimate_into / estimate = {:.3} \
+         ({rounds} interleaved rounds of {per_round} frames, medians)",
+        i / a
+    );
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c);
+}

@@ -2,8 +2,8 @@
 //! history resets, registry.
 
 use nalgebra::{Isometry3, Vector3};
-use radar_ogm::{EstimatorInput, EstimatorRegistry, OccupancyEstimator, PolarGeometry, RdaCube};
-use radar_ogm_cfar::{CfarIsm, CfarIsmParams};
+use radar_ogm::{Estimate, EstimatorInput, EstimatorRegistry, OccupancyEstimator, PolarGeometry, RdaCube};
+use radar_ogm_cfar::{CfarIsm, CfarIsmParams, GridOutput, NoHitRendering};
 
 use crate::scene::{first_return_mae, render_truth, score, Frame, Scene};
 
@@ -147,9 +147,45 @@ fn conformance_suite() {
             // (keeps the test within the unoptimised test profile's time budget).
             continue;
         }
-        let params = CfarIsmParams { no_hit: radar_ogm_cfar::NoHitRendering::Free, ..CfarIsmParams::default() };
+        let params = CfarIsmParams { no_hit: NoHitRendering::Free, ..CfarIsmParams::default() };
         let mut est = CfarIsm::new(params, &g).unwrap();
         let options = ConformanceOptions { require_grid_is_hard_render: true, ..ConformanceOptions::default() };
         check_estimator_with(&mut est, &g, &options).unwrap_or_else(|e| panic!("{e}"));
+        let params = CfarIsmParams { grid: GridOutput::Thresholded, ..CfarIsmParams::default() };
+        check_estimator(&mut CfarIsm::new(params, &g).unwrap(), &g).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+/// `estimate_into` into one reused buffer gives exactly what `estimate` gives, frame by frame,
+/// over a 30-frame drive with a time gap and a frame without a pose (both reset the history),
+/// for every grid output and no-hit rendering.
+#[test]
+fn estimate_into_equals_estimate_over_a_sequence() {
+    let (scene, frames) = frames();
+    let g = &scene.geometry;
+    let variants = [
+        CfarIsmParams::default(),
+        CfarIsmParams { no_hit: NoHitRendering::Free, ..CfarIsmParams::default() },
+        CfarIsmParams { grid: GridOutput::Thresholded, ..CfarIsmParams::default() },
+    ];
+    for params in variants {
+        let mut allocating = CfarIsm::new(params, g).unwrap();
+        let mut buffered = CfarIsm::new(params, g).unwrap();
+        // Dirty on entry: the wrong geometry and a stale distribution; then each frame's estimate.
+        let mut buffer = Estimate::empty(&PolarGeometry::radelft());
+        buffer.distribution = Some(radar_ogm::FirstReturnDistribution::one_hot(&buffer.first_return));
+        let mut hits = 0;
+        for (i, f) in frames.iter().enumerate() {
+            let t = if i >= 20 { f.timestamp + 1.0 } else { f.timestamp };
+            let input = EstimatorInput::new(&f.cube, t);
+            let input = if i == 12 { input } else { input.with_pose(f.pose) };
+            let expected = allocating.estimate(&input).unwrap();
+            buffered.estimate_into(&input, &mut buffer).unwrap();
+            assert_eq!(buffer, expected, "{params:?}: frame {i}");
+            assert_eq!(allocating.frames_stored(), buffered.frames_stored());
+            hits += expected.first_return.bins().iter().filter(|&&b| b < g.range_bins()).count();
+        }
+        assert!(hits > 100, "the drive must produce first returns to compare ({hits})");
+        assert!(buffer.distribution.is_none() && buffer.log_odds.is_some());
     }
 }

@@ -3,9 +3,14 @@
 //! labelled from the simulated LiDAR by the core's label pipeline, scored with the core metrics
 //! (thesis §3.2.4) over the valid mask.
 //!
-//! `cargo run --release -p radar-ogm-cfar --example cfar_on_sim [compact_frames] [radelft_frames]`
-//! (defaults 60 and 30). The estimator gets the source's (noisy) odometry interpolated at each
-//! radar timestamp, and the source's radar extrinsic.
+//! `cargo run --release --example cfar_on_sim [compact_frames] [radelft_frames]` (defaults 60
+//! and 30). The estimator gets the source's (noisy) odometry interpolated at each radar
+//! timestamp, and the source's radar extrinsic. Four variants share one simulated pass (the
+//! frame pipeline, `radar_ogm::pipeline`, runs one estimator per pass; see `examples/usage.rs`),
+//! so this loop feeds them by hand — and still refuses, rather than skips, a frame it cannot use.
+//!
+//! It lives in the root `examples/` because it uses two plugins (cfar and sim), and a plugin
+//! depends on the core only.
 
 use std::time::Instant;
 
