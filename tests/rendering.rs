@@ -161,7 +161,7 @@ fn bad_bev_specs_are_typed_errors() {
     ] {
         match BevRenderer::new(&g, spec) {
             Err(Error::InvalidParams { field: f, .. }) => assert_eq!(f, field),
-            other => panic!("{field}: expected InvalidConfig, got {other:?}"),
+            other => panic!("{field}: expected InvalidParams, got {other:?}"),
         }
     }
     let bev = BevRenderer::new(&g, ok).unwrap();
