@@ -288,6 +288,8 @@ def write_synthetic_scene(
         "sensor": None,
         "frames": frames,
         "cube_dtype": "f16" if dtype == np.float16 else "f32",
+        "radar_extrinsic": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        "lidar_extrinsic": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
         "split": None,
         "provenance": {"generator": "radar_ogm_train.data.write_synthetic_scene", "seed": seed, "scene_number": number},
     }
