@@ -78,3 +78,14 @@ def test_mirror_is_exact_on_the_grid(tiny):
 def test_radelft_and_compact_style_geometries_mirror():
     g = Geometry.radelft()
     assert (g.mirror_columns() >= 0).sum() == 239
+
+
+def test_to_f16_copy(tmp_path, tiny):
+    from radar_ogm_train.to_f16 import convert
+
+    write_synthetic_scene(tmp_path / "src" / "scene_1", tiny, 3, number=1)
+    convert(tmp_path / "src", tmp_path / "dst")
+    a, b = Scene(tmp_path / "src" / "scene_1"), Scene(tmp_path / "dst" / "scene_1")
+    assert b.cubes.dtype == np.float16 and b.meta["cube_dtype"] == "f16"
+    assert np.allclose(a.cube(1), b.cube(1), rtol=1e-3, atol=1e-4)
+    assert np.array_equal(a.first_return, b.first_return) and np.array_equal(a.mask, b.mask)

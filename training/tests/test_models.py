@@ -81,3 +81,16 @@ def test_temporal_from_single_frame_equals_it_on_a_static_scene(tiny):
     with torch.no_grad():
         w = t.fusion.weights(torch.rand(1, 3, 16, tiny.range_bins, tiny.azimuth_bins))
     assert torch.allclose(w.sum(1), torch.ones_like(w.sum(1)), atol=1e-6) and float(w[:, -1].mean()) > 0.8
+
+
+def test_radelft_configs_build_with_the_thesis_sizes():
+    """The full-size configs build (their training step, export and GMACs: `bench --fullsize`)."""
+    from radar_ogm_train.bench import CONFIGS
+    from radar_ogm_train.geometry import Geometry
+    from radar_ogm_train.models import build_model
+    from radar_ogm_train.train import load_config
+
+    g = Geometry.radelft()
+    for name, thesis in (("radelft_first_return", 6.5e6), ("radelft_polarnet", 1.2e6)):
+        n = count_params(build_model(load_config(str(CONFIGS / f"{name}.json"))["model"], g))
+        assert abs(n - thesis) / thesis < 0.1, (name, n)

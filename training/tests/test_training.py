@@ -51,6 +51,12 @@ def test_twenty_steps_lower_the_loss(dataset, tmp_path):
     assert log[0]["epoch"] == 0 and "val_miou" in log[0] and (tmp_path / "curves.png").stat().st_size > 1000
 
 
+def test_loso_fold_selects_the_split(dataset, tmp_path):
+    tr = Trainer(tiny_cfg(loso_fold=5), dataset, tmp_path, quiet=True)
+    assert tr.split == {"train": [1, 2, 3, 4, 5], "val": [7], "test": [6]}
+    assert sorted(tr.train_set.scenes) == [1, 2, 3, 4, 5] and list(tr.val_set.scenes) == [7]
+
+
 def test_checkpoint_resume_continues_identically(dataset, tmp_path):
     cfg = tiny_cfg(epochs=2, steps_per_epoch=3, mirror_p=0.0)
     a = Trainer(cfg, dataset, tmp_path / "a", quiet=True)
