@@ -206,6 +206,10 @@ impl OnnxModel {
     pub fn output_shape(&self) -> &[usize] {
         &self.output_shape
     }
+    /// The output of the last successful [`run`](Self::run) (zeros before the first).
+    pub fn last_output(&self) -> &[f32] {
+        &self.output
+    }
     /// Number of input elements at batch 1.
     pub fn input_len(&self) -> usize {
         self.input_shape.iter().product()
