@@ -53,6 +53,8 @@ def main(out: Path) -> None:
     # A non-trivial fusion: priors that do not make α collapse onto the current frame.
     with torch.no_grad():
         temporal.fusion.prior.copy_(torch.tensor([0.3, -0.2, 0.5]))
+        for p in temporal.fusion.score.parameters():
+            p.mul_(4.0)
     export_trained(temporal, out, "temporal", geo, prov)
     other = Geometry.tiny(14, 8, 10, name="other")
     export_trained(randomise_bn(FirstReturnModel(other, "dse", widths=(4, 8))), out, "other_geometry", other, prov)
@@ -74,6 +76,9 @@ def main(out: Path) -> None:
     cubes = torch.sqrt(-2.0 * torch.log(torch.rand(t_frames, r, d, a, generator=g).clamp_min(1e-12))) * 0.05
     cubes[:, 3, 2, 4] += 2.0
     cubes[:, 7, 5, 1] += 1.5
+    for t in range(t_frames):  # a mover: each frame differs clearly from its neighbours
+        cubes[t, 2 + 2 * t, :, (3 * t) % a] += 30.0
+        cubes[t] *= 1.0 + 0.5 * t
     logits = []
     with torch.no_grad():
         for t in range(t_frames):

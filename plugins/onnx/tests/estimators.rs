@@ -178,9 +178,17 @@ fn streaming_temporal_equals_no_cache_over_a_sequence() {
         for &i in &idx {
             features.extend_from_slice(encoder.run(&dra[i]).unwrap());
         }
-        let reference = head.run(&features).unwrap();
-        let err = max_abs_diff(&streamed, reference);
+        let reference = head.run(&features).unwrap().to_vec();
+        let err = max_abs_diff(&streamed, &reference);
         assert!(err <= 1e-5, "frame {t}: streaming vs no-cache max |Δ| = {err}");
+        if t >= 1 {
+            // The history matters: the current frame alone, three times, gives something else
+            // (so the comparison above can tell a wrong cache from a right one).
+            let current = encoder.run(&dra[t]).unwrap().to_vec();
+            let alone: Vec<f32> = [&current, &current, &current].iter().flat_map(|f| f.iter().copied()).collect();
+            let diff = max_abs_diff(head.run(&alone).unwrap(), &reference);
+            assert!(diff > 1e-4, "frame {t}: history changes the output by only {diff}");
+        }
         let torch = torch_logits.index_axis(ndarray::Axis(0), t);
         let err = max_abs_diff(&streamed, torch.as_slice().unwrap());
         assert!(err <= PARITY_TOL, "frame {t}: Rust vs PyTorch (no-cache) max |Δ| = {err}");

@@ -24,7 +24,10 @@ fn required() -> bool {
 
 fn skip(what: &str) {
     assert!(!required(), "RADAR_OGM_PYTHON is set, so this test must run, but {what}");
-    eprintln!("\n**************** SKIPPED (radar-ogm-onnx): {what} ****************\n");
+    // Written to the stderr handle, not through `eprintln!`, so libtest's capture of passing
+    // tests does not hide it.
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "\n******** SKIPPED (radar-ogm-onnx test): {what} ********\n");
 }
 
 fn python() -> Option<PathBuf> {
