@@ -89,7 +89,10 @@ impl LearnedIsmParams {
     pub fn validate(&self) -> Result<()> {
         let p = LEARNED_ISM;
         if !(1..=MAX_FRAMES).contains(&self.frames) {
-            return Err(OnnxError::params(format!("{p}.frames"), format!("{} is not in 1..={MAX_FRAMES}", self.frames)));
+            return Err(OnnxError::params(
+                format!("{p}.frames"),
+                format!("{} is not in 1..={MAX_FRAMES}", self.frames),
+            ));
         }
         if !(self.max_gap_s > 0.0 && self.max_gap_s.is_finite()) {
             return Err(OnnxError::params(format!("{p}.max_gap_s"), format!("{} is not > 0", self.max_gap_s)));
@@ -229,7 +232,9 @@ impl LearnedIsm {
         self.accumulator.accumulate_into(out.log_odds_buffer(r, a).view_mut())?;
         let accumulated = match out.log_odds.as_ref() {
             Some(l) => l.view(),
-            None => return Err(radar_ogm::Error::shape("learned-ism log-odds buffer", format!("({r}, {a})"), "none").into()),
+            None => {
+                return Err(radar_ogm::Error::shape("learned-ism log-odds buffer", format!("({r}, {a})"), "none").into())
+            }
         };
         log_odds_to_states_into(accumulated, &self.params.thresholds, &mut self.states)?;
         nearest_occupied_into(&self.states, &mut out.first_return);

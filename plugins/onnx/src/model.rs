@@ -148,9 +148,8 @@ impl OnnxModel {
         }
         let session = options.open(path)?;
         let meta = |key: &str| -> Result<String> {
-            let m = session
-                .metadata()
-                .map_err(|e| OnnxError::model(path, format!("cannot read ONNX metadata: {e}")))?;
+            let m =
+                session.metadata().map_err(|e| OnnxError::model(path, format!("cannot read ONNX metadata: {e}")))?;
             m.custom(key).ok_or_else(|| OnnxError::model(path, format!("metadata key `{key}` is missing")))
         };
         let found_kind = meta("radar_ogm.kind")?;
@@ -235,7 +234,8 @@ impl OnnxModel {
         let output = &mut self.output;
         let output_shape = &self.output_shape;
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> Result<()> {
-            let tensor = ort::value::TensorRef::from_array_view((shape.clone(), input)).map_err(|e| fail(e.to_string()))?;
+            let tensor =
+                ort::value::TensorRef::from_array_view((shape.clone(), input)).map_err(|e| fail(e.to_string()))?;
             let outputs = session.run(ort::inputs![tensor]).map_err(|e| fail(e.to_string()))?;
             let (got_shape, data) = outputs[0].try_extract_tensor::<f32>().map_err(|e| fail(e.to_string()))?;
             let want: Vec<i64> = output_shape.iter().map(|&v| v as i64).collect();

@@ -101,6 +101,31 @@ fn python_onnxruntime_dir() -> std::result::Result<PathBuf, String> {
     Ok(PathBuf::from(text))
 }
 
+/// Open the library on its own, ask it for its version (`OrtGetApiBase()->GetVersionString()`)
+/// and close it again, before `ort` loads it for good: a library of another version is refused
+/// without ever being handed to `ort` (which accepts any version ≥ its minimum API).
+fn probe_version(path: &Path) -> std::result::Result<String, String> {
+    // SAFETY: loading a shared library runs its initialisers; the candidates are ONNX Runtime
+    // libraries the user pointed us to (or that the set-up installed). `OrtGetApiBase` has the
+    // signature of `ort_sys::OrtApiBase`'s getter in every ONNX Runtime release, and the returned
+    // version string is static, NUL-terminated and copied before the library is closed.
+    unsafe {
+        let lib = libloading::Library::new(path).map_err(|e| format!("cannot load {}: {e}", path.display()))?;
+        let getter: libloading::Symbol<'_, unsafe extern "system" fn() -> *const ort::sys::OrtApiBase> = lib
+            .get(b"OrtGetApiBase")
+            .map_err(|_| format!("{} does not export OrtGetApiBase: not ONNX Runtime", path.display()))?;
+        let base = getter();
+        if base.is_null() {
+            return Err(format!("{}: OrtGetApiBase returned null", path.display()));
+        }
+        let version = ((*base).GetVersionString)();
+        if version.is_null() {
+            return Err(format!("{}: GetVersionString returned null", path.display()));
+        }
+        Ok(std::ffi::CStr::from_ptr(version).to_string_lossy().into_owned())
+    }
+}
+
 /// The version embedded in a file name `libonnxruntime.so.X.Y.Z`, if any.
 fn version_in_file_name(path: &Path) -> Option<String> {
     let name = path.file_name()?.to_str()?;
@@ -129,27 +154,30 @@ fn load() -> std::result::Result<Loaded, (String, String)> {
                 continue;
             }
         }
+        let path = path.canonicalize().unwrap_or(path);
+        match probe_version(&path) {
+            Ok(v) if v.starts_with(&format!("{PINNED_MINOR}.")) => {}
+            Ok(v) => {
+                tried.push(format!("{} [{origin}]: ONNX Runtime {v}", path.display()));
+                last_reason = format!("{} is ONNX Runtime {v}, the project pins {ONNXRUNTIME_VERSION}", path.display());
+                continue;
+            }
+            Err(e) => {
+                tried.push(format!("{} [{origin}]: {e}", path.display()));
+                last_reason = e;
+                continue;
+            }
+        }
         // ort's loader only returns errors, but guard against a panic anyway: it must never
         // cross into the caller.
         let attempt = std::panic::catch_unwind(|| -> std::result::Result<ort::environment::Environment, String> {
             let builder = ort::init_from(&path).map_err(|e| e.to_string())?;
-            let environment = builder.with_name("radar-ogm").with_telemetry(false).build().map_err(|e| e.to_string())?;
+            let environment =
+                builder.with_name("radar-ogm").with_telemetry(false).build().map_err(|e| e.to_string())?;
             Ok(environment)
         });
         match attempt {
             Ok(Ok(environment)) => {
-                let info = std::panic::catch_unwind(ort::info).unwrap_or("");
-                if let Some(pos) = info.find("rel-") {
-                    let branch: String = info[pos + 4..].chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
-                    if !branch.starts_with(&format!("{PINNED_MINOR}.")) && branch != PINNED_MINOR {
-                        let reason = format!(
-                            "{} is ONNX Runtime {branch}, the project pins {ONNXRUNTIME_VERSION}",
-                            path.display()
-                        );
-                        tried.push(format!("{} [{origin}]: version {branch}", path.display()));
-                        return Err((reason, tried.join("; ")));
-                    }
-                }
                 log::info!("radar-ogm-onnx: ONNX Runtime loaded from {} [{origin}]", path.display());
                 return Ok(Loaded { environment, path });
             }

@@ -10,8 +10,8 @@ use ndarray::{Array3, Ix3};
 use radar_ogm::render::polar::{render_hard, render_soft};
 use radar_ogm::testkit::{check_estimator, check_estimator_with, ConformanceOptions};
 use radar_ogm::{
-    CellState, Estimate, EstimatorInput, EstimatorRegistry, FirstReturnDistribution, OccupancyEstimator,
-    PolarGeometry, RdaCube,
+    CellState, Estimate, EstimatorInput, EstimatorRegistry, FirstReturnDistribution, OccupancyEstimator, PolarGeometry,
+    RdaCube,
 };
 use radar_ogm_onnx::{
     FirstReturnEstimator, FirstReturnParams, LearnedIsm, LearnedIsmParams, ModelKind, OnnxError, OnnxModel,
@@ -121,8 +121,8 @@ fn first_return_grid_is_the_hard_render_of_its_distribution() {
     let e = est.estimate(&input).unwrap();
     let logits = est.logits(&input).unwrap().to_vec();
     let (r, a) = g.grid_shape();
-    let want = FirstReturnDistribution::from_logits(ndarray::ArrayView2::from_shape((a, r + 1), &logits).unwrap())
-        .unwrap();
+    let want =
+        FirstReturnDistribution::from_logits(ndarray::ArrayView2::from_shape((a, r + 1), &logits).unwrap()).unwrap();
     let dist = e.distribution.as_ref().expect("distribution");
     assert_eq!(dist, &want);
     assert_eq!(e.first_return, dist.argmax());
@@ -247,7 +247,8 @@ fn bad_models_are_typed_errors() {
     let Some(dir) = models() else { return };
     let g = geometry(dir);
     let tmp = tempfile::tempdir().unwrap();
-    let load = |path: &Path| FirstReturnEstimator::new(&FirstReturnParams { model: path.into(), ..Default::default() }, &g);
+    let load =
+        |path: &Path| FirstReturnEstimator::new(&FirstReturnParams { model: path.into(), ..Default::default() }, &g);
     // Truncated.
     let bytes = std::fs::read(dir.join("first_return.onnx")).unwrap();
     let truncated = tmp.path().join("truncated.onnx");
@@ -263,7 +264,10 @@ fn bad_models_are_typed_errors() {
     let e = load(&dir.join("other_geometry.onnx")).unwrap_err();
     assert!(matches!(e, OnnxError::GeometryMismatch { .. }), "{e}");
     let msg = e.to_string();
-    assert!(msg.contains("`other`") && msg.contains("`tiny-onnx`") && msg.contains("R 14") && msg.contains("R 12"), "{msg}");
+    assert!(
+        msg.contains("`other`") && msg.contains("`tiny-onnx`") && msg.contains("R 14") && msg.contains("R 12"),
+        "{msg}"
+    );
     // Wrong input name.
     let e = load(&dir.join("wrong_input_name.onnx")).unwrap_err();
     assert!(matches!(e, OnnxError::Model { .. }) && e.to_string().contains("radar_cube"), "{e}");
@@ -287,7 +291,10 @@ fn bad_frames_are_typed_errors_and_the_estimator_recovers() {
     let wrong = RdaCube::zeros(&PolarGeometry::from_spec(bigger_spec).unwrap());
     let mut estimators: Vec<Box<dyn OccupancyEstimator>> = vec![
         Box::new(first_return(dir, "first_return.onnx", &g)),
-        Box::new(PolarNetEstimator::new(&PolarNetParams { model: dir.join("polarnet.onnx"), ..Default::default() }, &g).unwrap()),
+        Box::new(
+            PolarNetEstimator::new(&PolarNetParams { model: dir.join("polarnet.onnx"), ..Default::default() }, &g)
+                .unwrap(),
+        ),
         Box::new(TemporalEstimator::new(&temporal_params(dir), &g).unwrap()),
     ];
     for est in &mut estimators {
@@ -319,19 +326,33 @@ fn registry_builds_all_four_and_rejects_bad_params() {
     assert_eq!(reg.names(), ["first-return", "learned-ism", "polarnet", "temporal"]);
     let d = dir.display();
     let configs = [
-        format!(r#"{{"kind": "first-return", "params": {{"model": "{d}/first_return_dmax.onnx", "session": {{"intra_threads": 1, "optimization": "basic"}}}}}}"#),
+        format!(
+            r#"{{"kind": "first-return", "params": {{"model": "{d}/first_return_dmax.onnx", "session": {{"intra_threads": 1, "optimization": "basic"}}}}}}"#
+        ),
         format!(r#"{{"kind": "polarnet", "params": {{"model": "{d}/polarnet.onnx", "open_threshold": 0.6}}}}"#),
-        format!(r#"{{"kind": "temporal", "params": {{"encoder": "{d}/temporal_encoder.onnx", "fusion_head": "{d}/temporal_fusion_head.onnx"}}}}"#),
-        format!(r#"{{"kind": "learned-ism", "params": {{"frames": 3, "inner": {{"kind": "temporal", "params": {{"encoder": "{d}/temporal_encoder.onnx", "fusion_head": "{d}/temporal_fusion_head.onnx"}}}}}}}}"#),
+        format!(
+            r#"{{"kind": "temporal", "params": {{"encoder": "{d}/temporal_encoder.onnx", "fusion_head": "{d}/temporal_fusion_head.onnx"}}}}"#
+        ),
+        format!(
+            r#"{{"kind": "learned-ism", "params": {{"frames": 3, "inner": {{"kind": "temporal", "params": {{"encoder": "{d}/temporal_encoder.onnx", "fusion_head": "{d}/temporal_fusion_head.onnx"}}}}}}}}"#
+        ),
     ];
     for c in &configs {
         let mut est = reg.build_from_json(c, &g).unwrap_or_else(|e| panic!("{c}: {e}"));
         est.estimate(&EstimatorInput::new(&noise_cube(&g, 3), 0.0)).unwrap();
     }
     let bad = [
-        (format!(r#"{{"kind": "polarnet", "params": {{"model": "{d}/polarnet.onnx", "open_threshold": 1.5}}}}"#), "polarnet.open_threshold"),
+        (
+            format!(r#"{{"kind": "polarnet", "params": {{"model": "{d}/polarnet.onnx", "open_threshold": 1.5}}}}"#),
+            "polarnet.open_threshold",
+        ),
         (r#"{"kind": "first-return", "params": {"model": ""}}"#.to_string(), "first-return.model"),
-        (format!(r#"{{"kind": "first-return", "params": {{"model": "{d}/first_return.onnx", "session": {{"intra_threads": 100000}}}}}}"#), "first-return.session.intra_threads"),
+        (
+            format!(
+                r#"{{"kind": "first-return", "params": {{"model": "{d}/first_return.onnx", "session": {{"intra_threads": 100000}}}}}}"#
+            ),
+            "first-return.session.intra_threads",
+        ),
         (r#"{"kind": "learned-ism", "params": {"frames": 0}}"#.to_string(), "learned-ism.frames"),
         (r#"{"kind": "temporal", "params": {"max_gap_s": -1}}"#.to_string(), "temporal.max_gap_s"),
     ];
@@ -353,7 +374,8 @@ fn conformance_suite() {
     let hard = ConformanceOptions { require_grid_is_hard_render: true, ..Default::default() };
     let mut fr = first_return(dir, "first_return.onnx", &g);
     check_estimator_with(&mut fr, &g, &hard).unwrap_or_else(|e| panic!("{e}"));
-    let mut pn = PolarNetEstimator::new(&PolarNetParams { model: dir.join("polarnet.onnx"), ..Default::default() }, &g).unwrap();
+    let mut pn =
+        PolarNetEstimator::new(&PolarNetParams { model: dir.join("polarnet.onnx"), ..Default::default() }, &g).unwrap();
     check_estimator_with(&mut pn, &g, &hard).unwrap_or_else(|e| panic!("{e}"));
     let mut tp = TemporalEstimator::new(&temporal_params(dir), &g).unwrap();
     check_estimator_with(&mut tp, &g, &hard).unwrap_or_else(|e| panic!("{e}"));

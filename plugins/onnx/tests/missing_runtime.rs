@@ -20,7 +20,8 @@ fn missing_library_is_a_typed_error_naming_the_setup_command() {
     let g = PolarGeometry::compact();
     let model = dir.path().join("m.onnx");
     std::fs::write(&model, b"x").unwrap();
-    let e = FirstReturnEstimator::new(&FirstReturnParams { model: model.clone(), ..Default::default() }, &g).unwrap_err();
+    let e =
+        FirstReturnEstimator::new(&FirstReturnParams { model: model.clone(), ..Default::default() }, &g).unwrap_err();
     assert!(matches!(e, OnnxError::RuntimeUnavailable { .. }), "{e}");
     let mut reg = EstimatorRegistry::new();
     radar_ogm_onnx::register(&mut reg);
