@@ -20,6 +20,8 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Print the simulator's realism report per preset.
     Realism(cmd::realism::Args),
+    /// Reference predictors per scene of a dataset: always no-hit, column prior, 3× median, cfar-ism.
+    Baselines(cmd::baselines::Args),
     /// Patchwork++ ground segmentation of LiDAR scans → per-point ground masks.
     Ground(cmd::ground::Args),
     /// Label a sequence: LiDAR → first-return target and validity mask.
@@ -35,6 +37,7 @@ fn main() {
         Command::Frontend(a) => cmd::frontend::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Realism(a) => cmd::realism::run(a),
+        Command::Baselines(a) => cmd::baselines::run(a),
         Command::Ground(a) => cmd::ground::run(a),
         Command::Label(a) => cmd::label::run(a),
         Command::Detect(a) => cmd::detect::run(a),

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod baselines;
 pub mod detect;
 pub mod frontend;
 pub mod ground;

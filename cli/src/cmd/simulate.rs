@@ -9,6 +9,12 @@
 //! default) from the LiDAR label pipeline (`radar_ogm::labels::Labeler`: Patchwork++, local
 //! ground plane, 0.1–2.5 m band), as for RaDelft; with `--labels truth` from the simulator's
 //! per-point truth with the same rule on the true road height; `--labels none` writes none.
+//!
+//! `--radar-level cube` (the default) synthesises cubes directly; `--radar-level adc`
+//! synthesises ADC frames, writes them to `adc/NNNNNN.npy` (complex64 (samples, loops,
+//! channels)) and makes the cubes with the project's frontend
+//! (`radar_ogm_frontend::CascadeFrontend`, default parameters). A `radar_level` in `--config`
+//! is used unless the flag is given.
 
 use std::path::PathBuf;
 
@@ -23,7 +29,19 @@ use radar_ogm::{FirstReturn, FrameSource, LidarSweep, PointCloud, RdaCube, Valid
 use radar_ogm_sim::realism::first_return_from_truth;
 use radar_ogm_sim::scene::presets::Split;
 use radar_ogm_sim::scene::Preset;
-use radar_ogm_sim::{SimConfig, SimSource};
+use radar_ogm::adc::AdcFrame;
+use radar_ogm::frontend::RadarFrontend;
+use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
+use radar_ogm_sim::{RadarLevel, SimConfig, SimSource};
+
+/// Radar synthesis level on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// Cube-level synthesis.
+    Cube,
+    /// ADC frames through the frontend.
+    Adc,
+}
 
 /// Write a synthetic dataset (DESIGN.md §4) of N scenes × M frames.
 #[derive(clap::Args, Debug)]
@@ -50,6 +68,10 @@ pub struct Args {
     /// truth) or `none`.
     #[arg(long, default_value = "lidar")]
     pub labels: String,
+    /// Radar synthesis level: `cube` (direct) or `adc` (ADC frames → frontend → cubes, and
+    /// `adc/NNNNNN.npy`). Default: the config's `radar_level` (cube without `--config`).
+    #[arg(long, value_enum)]
+    pub radar_level: Option<Level>,
     /// Optional JSON file with a base `SimConfig` (geometry, preset, seed and frames are
     /// overridden by the flags).
     #[arg(long)]
@@ -90,6 +112,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cfg.seed = args.seed;
         cfg.frames = args.frames;
         cfg.lidar.enabled = args.save_lidar || any_labels;
+        if let Some(level) = args.radar_level {
+            cfg.radar_level = match level {
+                Level::Cube => RadarLevel::Cube,
+                Level::Adc => RadarLevel::Adc,
+            };
+        }
         let mut src = SimSource::new(cfg.clone()).with_context(|| format!("building scene {n} ({})", preset.name()))?;
         let geometry = src.geometry().clone();
         let mut meta = SceneMeta::new(format!("scene_{n}"), geometry.clone(), args.frames);
@@ -115,11 +143,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ => "none",
             },
             "poses": "odometry (noisy) at the radar timestamps",
+            "radar_level": match cfg.radar_level {
+                RadarLevel::Cube => "cube: synthesised directly (radar_ogm_sim::RadarModel::synthesize_cube)",
+                RadarLevel::Adc => "adc: adc/NNNNNN.npy through radar_ogm_frontend::CascadeFrontend (default params)",
+            },
             "config": serde_json::to_value(&cfg)?,
         });
         let dir = args.out.join(format!("scene_{n}"));
         let mut writer = SceneWriter::create(&dir, meta)?;
         let mut cube = RdaCube::zeros(&geometry);
+        let mut adc_level = match cfg.radar_level {
+            RadarLevel::Cube => None,
+            RadarLevel::Adc => {
+                let fe = CascadeFrontend::new(sensor.clone(), FrontendParams::default())
+                    .with_context(|| format!("frontend for `{}`", sensor.name))?;
+                std::fs::create_dir_all(dir.join("adc")).with_context(|| format!("creating {}/adc", dir.display()))?;
+                Some((fe, AdcFrame::zeros(&sensor)))
+            }
+        };
         let lidar_to_radar = src.radar_extrinsic().inverse() * src.lidar_extrinsic();
         let mut labeler = if lidar_labels {
             let mut l = Labeler::new(LabelParams::default(), geometry.clone())?;
@@ -131,7 +172,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut labels = Vec::with_capacity(args.frames);
         let mut fr = Vec::new();
         for k in 0..args.frames {
-            src.render_frame(k, Some(&mut cube), None)?;
+            match adc_level.as_mut() {
+                None => src.render_frame(k, Some(&mut cube), None)?,
+                Some((fe, adc)) => {
+                    src.render_frame(k, None, Some(adc))?;
+                    let path = dir.join("adc").join(format!("{k:06}.npy"));
+                    radar_ogm_frontend::io::write_adc_npy(&path, adc)
+                        .with_context(|| format!("writing {}", path.display()))?;
+                    fe.process(adc, &mut cube).with_context(|| format!("frontend, scene {n} frame {k}"))?;
+                }
+            }
             let t = src.frame_time(k);
             let pose = src.odometry().pose_at(t)?;
             writer.push_frame(&cube, t, &pose)?;

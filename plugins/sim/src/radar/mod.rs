@@ -175,6 +175,8 @@ mod kernel;
 mod model;
 mod noise;
 mod params;
+mod plan;
+mod projection;
 
 pub use model::RadarModel;
 pub use params::RadarModelParams;

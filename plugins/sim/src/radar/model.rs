@@ -2,28 +2,12 @@
 
 use radar_ogm::geometry::{PolarGeometry, SensorConfig, SPEED_OF_LIGHT};
 
-use super::cube::CubePlan;
+use super::plan::CubePlan;
+use super::projection::Projection;
 use super::kernel::AxisKernel;
 use super::params::RadarModelParams;
 use super::RadarError;
 use crate::scatterer::Scatterer;
-
-/// One scatterer as the radar sees it (everything both synthesis levels need).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Projection {
-    /// ADC amplitude (radar equation and element pattern applied).
-    pub amplitude: f64,
-    /// Initial phase φ₀, rad.
-    pub phase: f64,
-    /// Slant range, m.
-    pub range_m: f64,
-    /// Direction cosine along the array (y/R).
-    pub dir_y: f64,
-    /// Direction cosine vertical (z/R).
-    pub dir_z: f64,
-    /// Radial velocity, m/s (> 0 receding).
-    pub radial_velocity: f64,
-}
 
 /// The radar model of one sensor: synthesises ADC frames and RDA cubes from scatterers.
 ///
