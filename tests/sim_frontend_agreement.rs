@@ -199,3 +199,26 @@ fn adc_noise_through_frontend_has_the_cube_noise_floor() {
         assert!((mean / model.noise_floor() - 1.0).abs() < 0.02, "{}: {mean} vs {}", sensor.name, model.noise_floor());
     }
 }
+
+/// Lag-1 power correlation of noise between neighbouring (range, Doppler, azimuth) bins: ADC
+/// noise through the frontend against the cube-level noise model, both sensors.
+#[test]
+fn noise_correlation_matches_the_frontend() {
+    use radar_ogm_sim::realism::lag1_power_correlation;
+    for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
+        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+        let mut frontend = CascadeFrontend::new(sensor.clone(), FrontendParams::default()).unwrap();
+        let mut adc = AdcFrame::zeros(&sensor);
+        model.synthesize_adc(&[], &mut ChaCha8Rng::seed_from_u64(5), &mut adc).unwrap();
+        let mut chain = RdaCube::zeros(frontend.geometry());
+        frontend.process(&adc, &mut chain).unwrap();
+        let mut cube = RdaCube::zeros(model.geometry());
+        model.synthesize_cube(&[], &mut ChaCha8Rng::seed_from_u64(6), &mut cube).unwrap();
+        let f = [0, 1, 2].map(|ax| lag1_power_correlation(&chain, ax));
+        let c = [0, 1, 2].map(|ax| lag1_power_correlation(&cube, ax));
+        println!("{}: frontend {f:.3?}, cube model {c:.3?}", sensor.name);
+        for ax in 0..3 {
+            assert!((f[ax] - c[ax]).abs() < 0.05, "{} axis {ax}: frontend {:.3} vs cube {:.3}", sensor.name, f[ax], c[ax]);
+        }
+    }
+}

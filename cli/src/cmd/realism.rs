@@ -103,6 +103,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.ghosts_per_frame
         );
     }
+    println!();
+    println!("{:>2} {:17} {:>9}", "#", "preset", "visible");
+    for r in &reports {
+        println!(
+            "{:>2} {:17} {:>8.1}%   (label first returns with radar energy above the noise p99 within ±2 bins; invisible {:.1}%)",
+            r.scene_number,
+            r.preset,
+            100.0 * r.visible_first_return_share,
+            100.0 * (1.0 - r.visible_first_return_share)
+        );
+    }
+    if let Some(r) = reports.first() {
+        let c = &r.sensor;
+        println!();
+        println!("sensor `{}`:", args.geometry);
+        println!(
+            "  noise lag-1 power correlation range/Doppler/azimuth: {:.3} / {:.3} / {:.3}",
+            c.noise_lag1_power_correlation[0], c.noise_lag1_power_correlation[1], c.noise_lag1_power_correlation[2]
+        );
+        println!(
+            "  azimuth floor under a strong return: {:.1} dB (ideal sensor: {:.1} dB)",
+            c.azimuth_floor_db, c.azimuth_floor_ideal_db
+        );
+        println!(
+            "  leakage + DC: peak {:.1} dB above the mean noise at (row {}, Doppler {}, column {}); zero Doppler = bin {}",
+            c.leakage_peak_db_above_noise, c.leakage_peak_bin[0], c.leakage_peak_bin[1], c.leakage_peak_bin[2], c.zero_doppler_bin
+        );
+    }
     Ok(())
 }
 

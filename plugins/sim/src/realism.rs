@@ -106,6 +106,125 @@ pub struct PresetRealism {
     pub scatterers_per_frame: f64,
     /// LiDAR points per sweep.
     pub lidar_points_per_frame: f64,
+    /// Share of label first returns (LiDAR truth, valid hit columns) with radar energy: some
+    /// cell of the Doppler-max map within ±2 range bins above the noise's 99th percentile
+    /// (of the Doppler-max map of a noise-only cube). The rest is invisible to radar.
+    pub visible_first_return_share: f64,
+    /// The sensor's imperfections as measured on its cubes.
+    pub sensor: SensorChecks,
+}
+
+/// The sensor-level realism numbers, measured from simulated cubes of one radar model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorChecks {
+    /// Lag-1 power correlation of noise between neighbouring (range, Doppler, azimuth) bins.
+    pub noise_lag1_power_correlation: [f64; 3],
+    /// 99th percentile of the Doppler-max magnitude of a noise-only cube (linear).
+    pub noise_doppler_max_p99: f64,
+    /// Azimuth floor under a strong return: median power over the columns ≥ 3 native
+    /// azimuth bins from the peak, in the peak's (range, Doppler) slice, relative to the peak,
+    /// dB (noise-free, a 10 m² scatterer at 15 m), with the sensor's channel errors.
+    pub azimuth_floor_db: f64,
+    /// The same for an ideal (error-free) sensor: the Hann window's own far sidelobes.
+    pub azimuth_floor_ideal_db: f64,
+    /// Strongest cell of the leakage + DC returns alone (noise-free), dB above the mean noise
+    /// magnitude.
+    pub leakage_peak_db_above_noise: f64,
+    /// (range row, Doppler bin, azimuth column) of that cell.
+    pub leakage_peak_bin: [usize; 3],
+    /// Doppler bin of zero radial velocity.
+    pub zero_doppler_bin: usize,
+}
+
+/// Doppler-max magnitude map (R × A, row-major) of a cube.
+pub fn doppler_max(cube: &RdaCube) -> Vec<f32> {
+    let (nr, nd, na) = cube.dim();
+    let v = cube.as_slice();
+    let mut m = vec![0f32; nr * na];
+    for r in 0..nr {
+        for d in 0..nd {
+            for (o, &x) in m[r * na..(r + 1) * na].iter_mut().zip(&v[(r * nd + d) * na..(r * nd + d + 1) * na]) {
+                *o = o.max(x);
+            }
+        }
+    }
+    m
+}
+
+/// Measure the sensor-level checks of a radar model's parameters on `sensor`.
+pub fn sensor_checks(
+    sensor: &radar_ogm::geometry::SensorConfig,
+    params: &crate::radar::RadarModelParams,
+) -> Result<SensorChecks, SimError> {
+    use nalgebra::Vector3;
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5E75);
+    let mut noisy = RadarModel::new(sensor.clone(), params.clone().ideal())?;
+    let g = noisy.geometry().clone();
+    let mut cube = RdaCube::zeros(&g);
+    noisy.synthesize_cube(&[], &mut rng, &mut cube)?;
+    let noise_lag1_power_correlation = [0, 1, 2].map(|ax| lag1_power_correlation(&cube, ax));
+    let mut dm: Vec<f64> = doppler_max(&cube).iter().map(|&x| x as f64).collect();
+    dm.sort_by(|a, b| a.total_cmp(b));
+    let noise_doppler_max_p99 = quantile(&dm, 0.99);
+    let noise_floor = noisy.noise_floor();
+    // Azimuth floor of one strong scatterer, with and without channel errors.
+    let az = 10f64.to_radians();
+    let target = Scatterer {
+        position: Vector3::new(15.0 * az.cos(), 15.0 * az.sin(), 0.0),
+        velocity: Vector3::zeros(),
+        rcs_m2: 10.0,
+        phase_rad: 0.3,
+        kind: crate::scatterer::ScattererKind::Static,
+    };
+    let mut floor = |mut p: crate::radar::RadarModelParams| -> Result<f64, SimError> {
+        // Channel errors only: no leakage or DC in this measurement.
+        p.errors.leakage_rcs_m2 = 0.0;
+        p.errors.dc_offset_adc = 0.0;
+        let mut m = RadarModel::new(sensor.clone(), p.noise_free())?;
+        let mut c = RdaCube::zeros(&g);
+        m.synthesize_cube(std::slice::from_ref(&target), &mut rng, &mut c)?;
+        let (nr, nd, na) = c.dim();
+        let v = c.as_slice();
+        let (mut best, mut at) = (0f32, 0usize);
+        for (i, &x) in v.iter().enumerate() {
+            if x > best {
+                best = x;
+                at = i;
+            }
+        }
+        let (r, d, a) = (at / (nd * na), (at / na) % nd, at % na);
+        debug_assert!(r < nr);
+        let guard = (3.0 * sensor.azimuth_fft_size as f64 / m.ula_channels().len() as f64).ceil() as usize;
+        let mut far: Vec<f64> = (0..na)
+            .filter(|&k| k.abs_diff(a) >= guard)
+            .map(|k| (v[(r * nd + d) * na + k] as f64 / best as f64).powi(2))
+            .collect();
+        far.sort_by(|a, b| a.total_cmp(b));
+        Ok(10.0 * quantile(&far, 0.5).max(1e-30).log10())
+    };
+    let azimuth_floor_db = floor(params.clone())?;
+    let azimuth_floor_ideal_db = floor(params.clone().ideal())?;
+    // Leakage and DC alone.
+    let mut quiet = RadarModel::new(sensor.clone(), params.clone().noise_free())?;
+    quiet.synthesize_cube(&[], &mut rng, &mut cube)?;
+    let (_, nd, na) = cube.dim();
+    let (mut best, mut at) = (0f32, 0usize);
+    for (i, &x) in cube.as_slice().iter().enumerate() {
+        if x > best {
+            best = x;
+            at = i;
+        }
+    }
+    Ok(SensorChecks {
+        noise_lag1_power_correlation,
+        noise_doppler_max_p99,
+        azimuth_floor_db,
+        azimuth_floor_ideal_db,
+        leakage_peak_db_above_noise: 20.0 * (best as f64 / noise_floor).max(1e-30).log10(),
+        leakage_peak_bin: [at / (nd * na), (at / na) % nd, at % na],
+        zero_doppler_bin: sensor.doppler_fft_size / 2,
+    })
 }
 
 /// Energy shares by scatterer kind.
@@ -198,6 +317,9 @@ pub fn evaluate(config: SimConfig) -> Result<PresetRealism, SimError> {
     let threshold = (noise_floor * 10f64.powf(15.0 / 20.0)) as f32;
     let mut group: Vec<Scatterer> = Vec::new();
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(config.seed ^ 0xEE);
+    let sensor = sensor_checks(src.sensor(), &config.radar)?;
+    let p99 = sensor.noise_doppler_max_p99 as f32;
+    let (mut visible, mut hits) = (0usize, 0usize);
     for k in 0..config.frames {
         src.render_frame(k, Some(&mut cube), None)?;
         peaks += count_peaks(&cube, threshold);
@@ -225,9 +347,17 @@ pub fn evaluate(config: SimConfig) -> Result<PresetRealism, SimError> {
         if let (Some(points), Some(truth)) = (src.last_lidar_points(), src.last_lidar_truth()) {
             lidar_pts += points.len();
             first_return_from_truth(points, truth, &lidar_to_radar, &geometry, &mut fr);
+            let dm = doppler_max(&cube);
+            let (nr, na) = (geometry.range_bins(), geometry.azimuth_bins());
             for (a, &rb) in fr.iter().enumerate() {
                 if !geometry.column_is_valid(a) {
                     continue;
+                }
+                if rb < nr {
+                    hits += 1;
+                    if (rb.saturating_sub(2)..(rb + 3).min(nr)).any(|r| dm[r * na + a] > p99) {
+                        visible += 1;
+                    }
                 }
                 valid_cols += 1;
                 if rb >= geometry.range_bins() {
@@ -264,5 +394,49 @@ pub fn evaluate(config: SimConfig) -> Result<PresetRealism, SimError> {
         ghosts_per_frame: ghosts as f64 / n,
         scatterers_per_frame: scat as f64 / n,
         lidar_points_per_frame: lidar_pts as f64 / n,
+        visible_first_return_share: if hits > 0 { visible as f64 / hits as f64 } else { f64::NAN },
+        sensor,
     })
+}
+
+/// Lag-1 Pearson correlation of the power |x|² between neighbouring cells along one axis of a
+/// cube (0 = range, 1 = Doppler, 2 = azimuth; Doppler pairs wrap around as the axis is
+/// cyclic). On a noise-only cube this is |ρ|² of the complex noise correlation that the
+/// chain's windows and zero-padding create between neighbouring bins.
+pub fn lag1_power_correlation(cube: &RdaCube, axis: usize) -> f64 {
+    let (nr, nd, na) = cube.dim();
+    let v = cube.as_slice();
+    let p = |r: usize, d: usize, a: usize| {
+        let x = v[(r * nd + d) * na + a] as f64;
+        x * x
+    };
+    let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0f64, 0f64, 0f64, 0f64, 0f64, 0f64);
+    let mut add = |x: f64, y: f64| {
+        n += 1.0;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        syy += y * y;
+        sxy += x * y;
+    };
+    for r in 0..nr {
+        for d in 0..nd {
+            for a in 0..na {
+                let (x, y) = match axis {
+                    0 if r + 1 < nr => (p(r, d, a), p(r + 1, d, a)),
+                    1 => (p(r, d, a), p(r, (d + 1) % nd, a)),
+                    2 if a + 1 < na => (p(r, d, a), p(r, d, a + 1)),
+                    _ => continue,
+                };
+                add(x, y);
+            }
+        }
+    }
+    if n < 2.0 {
+        return f64::NAN;
+    }
+    let cov = sxy / n - (sx / n) * (sy / n);
+    let vx = sxx / n - (sx / n).powi(2);
+    let vy = syy / n - (sy / n).powi(2);
+    cov / (vx * vy).sqrt()
 }

@@ -37,13 +37,14 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Exp1, StandardNormal};
+use rand_distr::Exp1;
 use serde::{Deserialize, Serialize};
 
 use crate::ego::EgoState;
 use crate::error::SimError;
 use crate::raycast::Caster;
 use crate::scatterer::{Scatterer, ScattererKind};
+use crate::lidar::{hash3, unit};
 use crate::scene::{ObjectClass, Ray, Scene, Snapshot};
 use multipath::Reflective;
 use templates::{Limb, TKind, Template, CYCLIST_RCS, PEDESTRIAN_RCS};
@@ -129,6 +130,8 @@ pub struct Extractor {
     radii: Vec<f64>,
     reflectors: Vec<Reflective>,
     scratch: Vec<u64>,
+    /// The scene seed (fixed per-scatterer phases and clutter fields hash from it).
+    seed: u64,
 }
 
 /// Per-frame statistics of an extraction.
@@ -166,7 +169,7 @@ impl Extractor {
             radii.push(r);
         }
         let reflectors = multipath::reflecting_faces(scene);
-        Ok(Extractor { params, templates, radii, reflectors, scratch: Vec::new() })
+        Ok(Extractor { params, templates, radii, reflectors, scratch: Vec::new(), seed: scene.seed })
     }
 
     /// Parameters.
@@ -209,7 +212,7 @@ impl Extractor {
                     rcs: f64,
                     kind: ScattererKind,
                     out: &mut Vec<Scatterer>,
-                    rng: &mut dyn rand::RngCore| {
+                    phase: f64| {
             if !(rcs > 0.0 && rcs.is_finite()) {
                 return;
             }
@@ -219,7 +222,7 @@ impl Extractor {
                 position: pos_r.coords,
                 velocity: vel_r,
                 rcs_m2: rcs,
-                phase_rad: rng.gen_range(0.0..std::f64::consts::TAU),
+                phase_rad: phase,
                 kind,
             });
         };
@@ -246,9 +249,15 @@ impl Extractor {
             let obj_vel = Vector3::new(st.velocity[0], st.velocity[1], 0.0);
             let speed = (st.velocity[0].powi(2) + st.velocity[1].powi(2)).sqrt();
             let heading = to_world([1.0, 0.0, 0.0]);
-            // Per-object, per-frame fluctuation.
+            // Fluctuation: cars log-normal (3.41 dB) tied to the aspect (a 1° step redraws
+            // it, a stopped scene keeps it: frozen speckle); pedestrians/cyclists Swerling 1.
             let fluct = match obj.class {
-                ObjectClass::Car => 10f64.powf(3.41 * rng.sample::<f64, _>(StandardNormal) / 10.0),
+                ObjectClass::Car => {
+                    let v = [radar_pos.x - st.position[0], radar_pos.y - st.position[1]];
+                    let aspect = (v[1].atan2(v[0]) - st.yaw).to_degrees().rem_euclid(360.0).floor() as u64;
+                    let g = gaussian(hash3(scene.seed ^ 0xF1C7, oi as u64, aspect));
+                    10f64.powf(3.41 * g / 10.0)
+                }
                 ObjectClass::Pedestrian | ObjectClass::Cyclist => rng.sample::<f64, _>(Exp1),
                 _ => 1.0,
             };
@@ -265,14 +274,16 @@ impl Extractor {
                 self.templates[oi]
                     .iter()
                     .filter_map(|tp| match tp.kind {
-                        TKind::CarCentre { normal } => Some(centre_weight(&normal, &view)),
+                        TKind::CarCentre { normal, .. } => Some(centre_weight(&normal, &view)),
                         _ => None,
                     })
                     .sum::<f64>()
                     .max(1e-9)
             });
             let gait = 2.0 * std::f64::consts::PI * (speed / 1.4).max(0.3) * t;
-            for tp in &self.templates[oi] {
+            for (ti, tp) in self.templates[oi].iter().enumerate() {
+                // Fixed per scatterer (frozen speckle): phases move only with geometry.
+                let phase = std::f64::consts::TAU * unit(hash3(scene.seed ^ 0x9A5E, oi as u64, ti as u64));
                 let mut pos_w = Vector3::new(st.position[0], st.position[1], st.ground_z) + to_world(tp.pos);
                 let mut vel_w =
                     obj_vel + Vector3::new(0.0, 0.0, st.yaw_rate).cross(&to_world([tp.pos[0], tp.pos[1], 0.0]));
@@ -309,13 +320,13 @@ impl Extractor {
                         }
                         std::f64::consts::PI * radius * range / count
                     }
-                    TKind::CarCentre { normal } => {
+                    TKind::CarCentre { normal, scale } => {
                         let (aspect, view) = car_aspect.unwrap_or((0.0, Vector3::x()));
                         let w = centre_weight(&normal, &view);
                         if w <= 0.0 {
                             continue;
                         }
-                        car_aspect_rcs(aspect) * w / centre_weight_sum.unwrap_or(1.0) * fluct
+                        car_aspect_rcs(aspect) * scale * w / centre_weight_sum.unwrap_or(1.0) * fluct
                     }
                     TKind::Body { fraction, limb } => {
                         let class_rcs = if tp.class == ObjectClass::Pedestrian { PEDESTRIAN_RCS } else { CYCLIST_RCS };
@@ -339,6 +350,13 @@ impl Extractor {
                         CYCLIST_RCS * fraction * fluct
                     }
                     TKind::Fixed { rcs } => rcs,
+                    TKind::Centre { normal, rcs } => {
+                        let cos_a = -u.dot(&to_world(normal));
+                        if cos_a <= 0.0 {
+                            continue;
+                        }
+                        rcs * cos_a
+                    }
                 };
                 stats.candidates += 1;
                 let Some(transmission) = transmission(&caster, &radar_pos, &pos_w, &mut scratch) else {
@@ -357,7 +375,7 @@ impl Extractor {
                 {
                     sources.push((pos_w, vel_w, rcs));
                 }
-                push(pos_w, vel_w, rcs_eff, kind_of(tp.class), out, rng);
+                push(pos_w, vel_w, rcs_eff, kind_of(tp.class), out, phase);
             }
         }
         if p.ground_clutter {
@@ -367,7 +385,6 @@ impl Extractor {
                 &world_from_radar,
                 &radar_pos,
                 &radar_vel,
-                rng,
                 out,
                 &mut scratch,
                 &mut stats,
@@ -380,7 +397,6 @@ impl Extractor {
                 &radar_from_world,
                 &radar_vel,
                 &sources,
-                rng,
                 out,
                 &mut scratch,
                 &mut stats,
@@ -456,4 +472,11 @@ pub(super) fn transmission(caster: &Caster<'_>, from: &Point3<f64>, to: &Vector3
     } else {
         Some(10f64.powf(-loss_db / 10.0))
     }
+}
+
+/// Standard normal from a 64-bit hash (Box–Muller on two 26-bit halves).
+pub(crate) fn gaussian(h: u64) -> f64 {
+    let u1 = ((h >> 38) as f64 + 0.5) / (1u64 << 26) as f64;
+    let u2 = (((h >> 12) & ((1 << 26) - 1)) as f64 + 0.5) / (1u64 << 26) as f64;
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }

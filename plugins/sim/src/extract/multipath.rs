@@ -4,9 +4,10 @@
 //! lies on a face with both legs clear.
 
 use nalgebra::{Isometry3, Point3, Vector3};
-use rand::Rng;
+use std::f64::consts::TAU;
 
 use super::{transmission, ExtractStats, Extractor};
+use crate::lidar::{hash3, unit};
 use crate::raycast::Caster;
 use crate::scatterer::{Scatterer, ScattererKind};
 use crate::scene::{ObjectClass, Reflector, Scene, Shape};
@@ -70,14 +71,13 @@ impl Extractor {
         radar_from_world: &Isometry3<f64>,
         radar_vel: &Vector3<f64>,
         sources: &[(Vector3<f64>, Vector3<f64>, f64)],
-        rng: &mut impl Rng,
         out: &mut Vec<Scatterer>,
         scratch: &mut Vec<u64>,
         stats: &mut ExtractStats,
     ) {
         let p = &self.params;
         let rp = radar_pos.coords;
-        for refl in &self.reflectors {
+        for (ri, refl) in self.reflectors.iter().enumerate() {
             let d_r = (rp - refl.centre).dot(&refl.normal);
             if d_r <= 0.1 {
                 continue;
@@ -117,7 +117,15 @@ impl Extractor {
                 {
                     continue;
                 }
-                let rough = 10f64.powf(-rng.gen_range(0.0..10.0) / 10.0);
+                // Roughness factor and phases fixed per (face, source position to 5 cm): a
+                // stopped scene keeps its ghosts (frozen speckle).
+                let key = hash3(
+                    hash3(self.seed ^ 0x6057, ri as u64, (x.x * 20.0).round() as i64 as u64),
+                    (x.y * 20.0).round() as i64 as u64,
+                    (x.z * 20.0).round() as i64 as u64,
+                );
+                let rough = 10f64.powf(-10.0 * unit(key) / 10.0);
+                let (ph2, ph1) = (TAU * unit(hash3(key, 2, 0)), TAU * unit(hash3(key, 1, 0)));
                 let v_m = v - refl.normal * (2.0 * v.dot(&refl.normal));
                 // Type 2: radar → face → target → face → radar, at the mirror point.
                 let pr = radar_from_world * Point3::from(mirror);
@@ -125,7 +133,7 @@ impl Extractor {
                     position: pr.coords,
                     velocity: radar_from_world.rotation * (v_m - radar_vel),
                     rcs_m2: rcs * g2 * g2 * rough,
-                    phase_rad: rng.gen_range(0.0..std::f64::consts::TAU),
+                    phase_rad: ph2,
                     kind: ScattererKind::Ghost,
                 });
                 // Type 1 (three-bounce, both reciprocal paths): mean range and Doppler.
@@ -142,7 +150,7 @@ impl Extractor {
                     position: pr1.coords,
                     velocity: radar_from_world.rotation * (dir * vr),
                     rcs_m2: rcs1,
-                    phase_rad: rng.gen_range(0.0..std::f64::consts::TAU),
+                    phase_rad: ph1,
                     kind: ScattererKind::Ghost,
                 });
                 stats.ghosts += 2;

@@ -23,14 +23,24 @@ pub(super) enum TKind {
     Volume { volume: f64 },
     /// One of `count` segments of a vertical cylinder of `radius` (axis point in `pos`).
     Cylinder { radius: f64, count: f64 },
-    /// A dominant car centre with its facing direction (object frame).
-    CarCentre { normal: [f64; 3] },
+    /// A dominant vehicle centre with its facing direction (object frame); `scale` multiplies
+    /// the sedan's 3GPP aspect RCS by the vehicle's side area relative to a 4.5 × 1.5 m sedan
+    /// (small car ≈ 0.8, van ≈ 1.6, truck/bus ≈ 4–6: 20–28 dBsm broadside, phen. §1).
+    CarCentre { normal: [f64; 3], scale: f64 },
     /// A body part of a pedestrian/cyclist carrying `fraction` of the class RCS.
     Body { fraction: f64, limb: Limb },
     /// A point on a rolling wheel (`pos` = hub), at angle `angle0` from the contact point.
     Rim { radius: f64, angle0: f64, fraction: f64 },
-    /// A fixed RCS (rail posts), m².
+    /// A fixed RCS (rail and fence posts), m², isotropic.
     Fixed { rcs: f64 },
+    /// A discrete facade scattering centre (window frame, pipe, corner, sill) of `rcs` m²,
+    /// seen over the half space its face looks into (σ·cos α).
+    Centre { normal: [f64; 3], rcs: f64 },
+}
+
+/// RCS uniform in dB over [lo, hi] dBsm, m².
+fn rcs_db(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    10f64.powf(rng.gen_range(lo..hi) / 10.0)
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -102,6 +112,8 @@ fn car_templates(o: &Object, params: &ExtractParams, rng: &mut ChaCha8Rng, out: 
         Some(Shape::Box { half, .. }) => (half[0], half[1]),
         _ => (2.25, 0.9),
     };
+    let top = o.parts.iter().map(|p| p.shape.aabb().max[2]).fold(1.5, f64::max);
+    let scale = (2.0 * hl * top / (4.5 * 1.5)).clamp(0.5, 12.0);
     let d = std::f64::consts::FRAC_1_SQRT_2;
     let centres: [([f64; 3], [f64; 3]); 20] = [
         // wheelhouses
@@ -136,7 +148,7 @@ fn car_templates(o: &Object, params: &ExtractParams, rng: &mut ChaCha8Rng, out: 
         let norm = (n[0] * n[0] + n[1] * n[1]).sqrt();
         out.push(Template {
             pos,
-            kind: TKind::CarCentre { normal: [n[0] / norm, n[1] / norm, 0.0] },
+            kind: TKind::CarCentre { normal: [n[0] / norm, n[1] / norm, 0.0], scale },
             class: ObjectClass::Car,
             material: m,
         });
@@ -162,13 +174,30 @@ fn part_templates(
                 // A rail post: 0–10 dBsm off normal (recommendation 7).
                 out.push(Template {
                     pos: [centre[0], centre[1], 0.5],
-                    kind: TKind::Fixed { rcs: 2.0 },
+                    kind: TKind::Fixed { rcs: rcs_db(rng, 0.0, 10.0) },
                     class,
                     material: m,
                 });
                 return;
             }
             let (s, c) = yaw.sin_cos();
+            if class == ObjectClass::Fence {
+                // Metal fence posts every 2–3 m along the panel, 0–10 dBsm each.
+                let len = 2.0 * half[0].max(half[1]);
+                let along_x = half[0] >= half[1];
+                let mut a = rng.gen_range(0.0..1.5);
+                while a < len {
+                    let l = a - 0.5 * len;
+                    let (px, py) = if along_x { (l, 0.0) } else { (0.0, l) };
+                    out.push(Template {
+                        pos: [centre[0] + c * px - s * py, centre[1] + s * px + c * py, rng.gen_range(0.4..1.2)],
+                        kind: TKind::Fixed { rcs: rcs_db(rng, 0.0, 10.0) },
+                        class,
+                        material: m,
+                    });
+                    a += rng.gen_range(2.0..3.0);
+                }
+            }
             let z0 = (centre[2] - half[2]).max(0.0);
             let z1 = (centre[2] + half[2]).min(z0 + params.wall_sample_height_m);
             if z1 <= z0 {
@@ -201,6 +230,32 @@ fn part_templates(
                             class,
                             material: m,
                         });
+                    }
+                }
+            }
+            if matches!(class, ObjectClass::Building | ObjectClass::Wall) {
+                // Discrete scattering centres every 1–3 m along each face over the diffuse
+                // part: 0–10 dBsm, 0.3–3 m above the base (what the radar sees of a facade).
+                for (lx, ly, nx, ny, len) in [
+                    (half[0], 0.0, 1.0, 0.0, half[1]),
+                    (-half[0], 0.0, -1.0, 0.0, half[1]),
+                    (0.0, half[1], 0.0, 1.0, half[0]),
+                    (0.0, -half[1], 0.0, -1.0, half[0]),
+                ] {
+                    if len < 1.0 {
+                        continue;
+                    }
+                    let mut a = -len + rng.gen_range(0.0..1.5);
+                    while a < len {
+                        let (px, py) = if nx != 0.0 { (lx, a) } else { (a, ly) };
+                        let z = z0 + rng.gen_range(0.3..(h.min(3.0)).max(0.31));
+                        out.push(Template {
+                            pos: [centre[0] + c * px - s * py, centre[1] + s * px + c * py, z],
+                            kind: TKind::Centre { normal: [c * nx - s * ny, s * nx + c * ny, 0.0], rcs: rcs_db(rng, 0.0, 10.0) },
+                            class,
+                            material: m,
+                        });
+                        a += rng.gen_range(1.0..3.0);
                     }
                 }
             }

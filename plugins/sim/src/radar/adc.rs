@@ -26,7 +26,8 @@ fn phasors(freq_cycles: f64, len: usize, out: &mut Vec<Complex64>) {
 
 impl RadarModel {
     /// Write the ADC frame of a scatterer list: the exact beat signal of every scatterer for
-    /// every TX slot, RX, chirp loop and sample (module docs, "Signal model"), plus white
+    /// every TX slot, RX, chirp loop and sample (module docs, "Signal model"), times each
+    /// channel's fixed gain error, plus the sensor's own leakage and DC returns, plus white
     /// circular complex Gaussian noise of `noise_std_adc` per quadrature (none when it is 0).
     ///
     /// `adc` must have shape (samples, loops, channels) of the sensor; it is overwritten. The
@@ -79,7 +80,8 @@ impl RadarModel {
         let mut loop_channel = vec![Complex32::new(0.0, 0.0); slab];
         let tx = self.sensor.tx_slots() as f64;
         let d = self.sensor.element_spacing_wavelengths;
-        for pr in projections.iter().flatten() {
+        let own = self.sensor_projections();
+        for pr in projections.iter().flatten().chain(own.iter()) {
             let per_chirp = self.doppler_cycles_per_chirp(pr);
             phasors(self.range_cycles_per_sample(pr), ns, &mut range_ph);
             phasors(per_chirp * tx, nl, &mut loop_ph);
@@ -88,7 +90,7 @@ impl RadarModel {
                 .map(|c| {
                     let cycles = per_chirp * self.channel_slot[c] as f64
                         - d * (self.channel_h[c] * pr.dir_y + self.channel_v[c] * pr.dir_z);
-                    a0 * Complex64::from_polar(1.0, TAU * cycles.rem_euclid(1.0))
+                    a0 * self.channel_gain[c] * Complex64::from_polar(1.0, TAU * cycles.rem_euclid(1.0))
                 })
                 .collect();
             for (l, lp) in loop_ph.iter().enumerate() {

@@ -24,6 +24,10 @@ struct RowScratch {
     /// Array-domain accumulator (D × M) and which Doppler bins it holds signal in.
     z: Vec<Complex32>,
     touched: Vec<bool>,
+    /// Chain-filtered noise of the row (D × A) and the azimuth FFT's buffers.
+    noise: Vec<Complex32>,
+    line: Vec<Complex32>,
+    fft_scratch: Vec<Complex32>,
 }
 
 thread_local! {
@@ -67,6 +71,7 @@ impl RadarModel {
                 }
             }
         }
+        projections.extend(self.sensor_projections());
         // 1b. Weak scatterers (array mode): coherent sum into their nearest (row, Doppler)
         // accumulator; the strong ones stay in `projections`, in list order.
         let (hr0, hd0, ha0) = (rk.peak(), dk.peak(), ak.peak());
@@ -214,7 +219,7 @@ impl RadarModel {
                     // w[p]·e^{j2παp/N}, the phase reduced to one turn before the trigonometry.
                     for (p, (v, w)) in arr.iter_mut().zip(array_window).enumerate() {
                         let cycles = (alpha * p as f64 / n_az_f).rem_euclid(1.0);
-                        let z = Complex64::from_polar(*w, TAU * cycles);
+                        let z = *w * Complex64::from_polar(1.0, TAU * cycles);
                         *v = Complex32::new(z.re as f32, z.im as f32);
                     }
                 } else {
@@ -274,6 +279,11 @@ impl RadarModel {
 
         // 4. Rows in parallel: coherent sum, noise, magnitude.
         let sigma = self.cube_noise_std as f32;
+        let chain = sigma > 0.0 && self.params.noise_model == super::params::NoiseModel::Chain;
+        if chain {
+            self.chain_noise.prepare(seed, self.params.noise_std_adc as f32, &self.plan.noise);
+        }
+        let chain_noise = &self.chain_noise;
         let tables = &self.plan.noise;
         let row_len = nd_out * na_out;
         let (n_doppler, n_azimuth) = (self.sensor.doppler_fft_size, self.sensor.azimuth_fft_size);
@@ -282,7 +292,7 @@ impl RadarModel {
         cube.as_slice_mut().par_chunks_mut(row_len).enumerate().for_each(|(row, out)| {
             ROW_SCRATCH.with(|cell| {
                 let mut guard = cell.borrow_mut();
-                let RowScratch { re: acc_re, im: acc_im, z: arr_acc, touched } = &mut *guard;
+                let RowScratch { re: acc_re, im: acc_im, z: arr_acc, touched, noise, line, fft_scratch } = &mut *guard;
                 acc_re.clear();
                 acc_re.resize(row_len, 0.0);
                 acc_im.clear();
@@ -359,7 +369,13 @@ impl RadarModel {
                         }
                     }
                 }
-                if sigma > 0.0 {
+                if chain {
+                    noise.resize(row_len, Complex32::default());
+                    chain_noise.row_into(row, noise, line, fft_scratch);
+                    for (((o, &zr), &zi), n) in out.iter_mut().zip(acc_re.iter()).zip(acc_im.iter()).zip(noise.iter()) {
+                        *o = (Complex32::new(zr, zi) + n).norm();
+                    }
+                } else if sigma > 0.0 {
                     // One draw per cell, whether or not the cell holds signal, so the stream
                     // (and the bytes) depend only on (seed, row).
                     let mut r = Xoshiro256pp::new(seed, row as u64);

@@ -170,6 +170,7 @@
 //! overlapping pairs of TX slots 0/1 and 1/2 at positions 3 and 6).
 
 mod adc;
+mod chain_noise;
 mod cube;
 mod kernel;
 mod model;
@@ -179,7 +180,7 @@ mod plan;
 mod projection;
 
 pub use model::RadarModel;
-pub use params::RadarModelParams;
+pub use params::{NoiseModel, RadarModelParams, SensorErrors};
 
 /// Errors of the radar synthesis.
 #[derive(Debug, thiserror::Error)]

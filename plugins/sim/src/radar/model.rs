@@ -1,6 +1,13 @@
 //! [`RadarModel`]: a sensor, its chain constants and the plans of both synthesis levels.
 
+use num_complex::Complex64;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
 use radar_ogm::geometry::{PolarGeometry, SensorConfig, SPEED_OF_LIGHT};
+
+use super::chain_noise::ChainNoise;
 
 use super::plan::CubePlan;
 use super::projection::Projection;
@@ -36,6 +43,25 @@ pub struct RadarModel {
     /// Per-quadrature noise std in the cube.
     pub(crate) cube_noise_std: f64,
     pub(crate) plan: CubePlan,
+    /// Fixed complex gain of every virtual channel (`SensorErrors`; 1 for an ideal sensor).
+    pub(crate) channel_gain: Vec<Complex64>,
+    /// Virtual channels of the azimuth-only ULA, in array order.
+    pub(crate) ula_channels: Vec<usize>,
+    /// Chain-filtered cube noise (`NoiseModel::Chain`).
+    pub(crate) chain_noise: ChainNoise,
+}
+
+/// Fixed complex channel gains: amplitude 10^(δa/20) and phase δφ, each Gaussian with the given
+/// rms (dB, degrees), from one seeded stream.
+fn channel_gains(n: usize, amp_db_rms: f64, phase_deg_rms: f64, seed: u64) -> Vec<Complex64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let a: f64 = rand::Rng::sample(&mut rng, StandardNormal);
+            let p: f64 = rand::Rng::sample(&mut rng, StandardNormal);
+            Complex64::from_polar(10f64.powf(amp_db_rms * a / 20.0), (phase_deg_rms * p).to_radians())
+        })
+        .collect()
 }
 
 fn hann_sums(m: usize) -> (f64, f64) {
@@ -78,11 +104,25 @@ impl RadarModel {
         let cube_noise_std = params.noise_std_adc * r2.sqrt() / sensor.range_fft_size as f64 * d2.sqrt()
             / sensor.doppler_fft_size as f64
             * a2.sqrt();
+        let e = &params.errors;
+        let channel_gain =
+            channel_gains(channels, e.channel_amplitude_db_rms, e.channel_phase_deg_rms, e.seed);
+        let ula_gains: Vec<Complex64> = ula.iter().map(|&c| channel_gain[c]).collect();
         let plan = CubePlan::new(
             &geometry,
             ula.len(),
             sensor.azimuth_fft_size,
             azimuth_kernel.win_len(azimuth_kernel.h_cap()),
+            &ula_gains,
+        );
+        let (nr_out, nd_out, na_out) = geometry.cube_shape();
+        let chain_noise = ChainNoise::new(
+            sensor.samples_per_chirp,
+            sensor.chirp_loops,
+            ula.len(),
+            (sensor.range_fft_size, sensor.doppler_fft_size, sensor.azimuth_fft_size),
+            (nr_out, nd_out, na_out),
+            sensor.range_crop.start,
         );
         Ok(RadarModel {
             wavelength_m: sensor.wavelength_m(),
@@ -98,6 +138,9 @@ impl RadarModel {
             azimuth_kernel,
             cube_noise_std,
             plan,
+            channel_gain,
+            ula_channels: ula,
+            chain_noise,
             sensor,
             geometry,
             params,
@@ -117,6 +160,45 @@ impl RadarModel {
     /// The parameters.
     pub fn params(&self) -> &RadarModelParams {
         &self.params
+    }
+
+    /// Fixed complex gain of every virtual channel (the `SensorErrors` channel errors).
+    pub fn channel_gains(&self) -> &[Complex64] {
+        &self.channel_gain
+    }
+
+    /// Virtual channels of the azimuth-only ULA, in array order (the cube's azimuth axis).
+    pub fn ula_channels(&self) -> &[usize] {
+        &self.ula_channels
+    }
+
+    /// The sensor's own returns (`SensorErrors`): the leakage scatterer (ego-attached, zero
+    /// Doppler, boresight) and the ADC DC offset (zero range, Doppler and angle; no radar
+    /// equation). Both synthesis levels add them to every frame.
+    pub(crate) fn sensor_projections(&self) -> Vec<Projection> {
+        let e = &self.params.errors;
+        let mut out = Vec::new();
+        if e.leakage_rcs_m2 > 0.0 {
+            out.push(Projection {
+                amplitude: self.adc_amplitude(e.leakage_rcs_m2, e.leakage_range_m, 1.0),
+                phase: 0.0,
+                range_m: e.leakage_range_m,
+                dir_y: 0.0,
+                dir_z: 0.0,
+                radial_velocity: 0.0,
+            });
+        }
+        if e.dc_offset_adc > 0.0 {
+            out.push(Projection {
+                amplitude: e.dc_offset_adc,
+                phase: 0.0,
+                range_m: 0.0,
+                dir_y: 0.0,
+                dir_z: 0.0,
+                radial_velocity: 0.0,
+            });
+        }
+        out
     }
 
     /// Expected cube magnitude of noise alone (Rayleigh mean σ_c·√(π/2)), linear cube units.

@@ -61,6 +61,97 @@ pub struct RadarModelParams {
     /// noise (cars, poles, walls, kerbs, near road patches) is painted exactly; noise-free
     /// models (σ_c = 0) never aggregate.
     pub weak_aggregation_threshold: f64,
+    /// How cube-level thermal noise is generated (default [`NoiseModel::Chain`]).
+    pub noise_model: NoiseModel,
+    /// Sensor non-idealities, fixed per sensor (default: a calibrated cascade's residuals).
+    pub errors: SensorErrors,
+}
+
+/// Cube-level thermal-noise model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseModel {
+    /// White complex ADC noise through the chain's windows and zero-padded FFTs (the azimuth-
+    /// only ULA), so neighbouring cube bins correlate as they do after the frontend.
+    #[default]
+    Chain,
+    /// Independent complex Gaussian noise per cube cell (same marginals, no correlation).
+    White,
+}
+
+/// Sensor non-idealities (phen. §3 and recommendation 14), applied identically at ADC and cube
+/// level. All are fixed per sensor (drawn once from `seed`), not per frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorErrors {
+    /// RMS phase error of each virtual channel after calibration, degrees (≥ 0). Default 6.
+    pub channel_phase_deg_rms: f64,
+    /// RMS amplitude error of each virtual channel, dB (≥ 0). Default 0.6 (RaDelft calibrates
+    /// phase only, so amplitude mismatch remains). The mean far sidelobe floor is
+    /// ≈ (δa² + δφ²)/(η·N) with η ≈ 0.67 for Hann [Mailloux]: −35.6 dB for RaDelft's 86-element
+    /// ULA, −26.3 dB for compact's 10 elements.
+    pub channel_amplitude_db_rms: f64,
+    /// Seed of the channel errors.
+    pub seed: u64,
+    /// Range of the ego-attached leakage return (TX→RX coupling, bumper/radome), m, ≥ 0.
+    pub leakage_range_m: f64,
+    /// Equivalent RCS of the leakage return at `leakage_range_m`, m² (≥ 0; 0 = none). It has
+    /// zero Doppler whatever the ego speed and sits on boresight; the crop removes its peak and
+    /// keeps its range sidelobes in the first rows.
+    pub leakage_rcs_m2: f64,
+    /// ADC DC offset, complex amplitude per sample (ADC units, ≥ 0; 0 = none): a return at
+    /// zero range, zero Doppler and boresight whose range sidelobes leak into the first rows.
+    pub dc_offset_adc: f64,
+}
+
+impl Default for SensorErrors {
+    fn default() -> Self {
+        SensorErrors {
+            channel_phase_deg_rms: 6.0,
+            channel_amplitude_db_rms: 0.6,
+            seed: 0x0CA1_1B4A,
+            leakage_range_m: 0.3,
+            leakage_rcs_m2: 2e-7,
+            dc_offset_adc: 4.0,
+        }
+    }
+}
+
+impl SensorErrors {
+    /// No non-idealities (an ideal, perfectly calibrated sensor).
+    pub fn none() -> Self {
+        SensorErrors {
+            channel_phase_deg_rms: 0.0,
+            channel_amplitude_db_rms: 0.0,
+            leakage_rcs_m2: 0.0,
+            dc_offset_adc: 0.0,
+            ..SensorErrors::default()
+        }
+    }
+
+    fn validate(&self) -> Result<(), RadarError> {
+        for (field, v) in [
+            ("errors.channel_phase_deg_rms", self.channel_phase_deg_rms),
+            ("errors.channel_amplitude_db_rms", self.channel_amplitude_db_rms),
+            ("errors.leakage_range_m", self.leakage_range_m),
+            ("errors.leakage_rcs_m2", self.leakage_rcs_m2),
+            ("errors.dc_offset_adc", self.dc_offset_adc),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(RadarError::param(field, format!("must be finite and ≥ 0, got {v}")));
+            }
+        }
+        if self.channel_phase_deg_rms > 45.0 || self.channel_amplitude_db_rms > 6.0 {
+            return Err(RadarError::param(
+                "errors.channel_phase_deg_rms",
+                "channel errors beyond 45° / 6 dB rms are not a calibrated sensor",
+            ));
+        }
+        if self.leakage_rcs_m2 > 0.0 && !(self.leakage_range_m > 0.0) {
+            return Err(RadarError::param("errors.leakage_range_m", "must be > 0 when leakage_rcs_m2 > 0"));
+        }
+        Ok(())
+    }
 }
 
 impl Default for RadarModelParams {
@@ -74,6 +165,8 @@ impl Default for RadarModelParams {
             psf_max_half_width_bins: 16,
             psf_noise_cutoff: 0.1,
             weak_aggregation_threshold: 1.0,
+            noise_model: NoiseModel::Chain,
+            errors: SensorErrors::default(),
         }
     }
 }
@@ -85,8 +178,16 @@ impl RadarModelParams {
         self
     }
 
+    /// The same parameters for an ideal sensor: no channel errors, leakage or DC (thermal
+    /// noise unchanged; combine with [`noise_free`](Self::noise_free) for exact PSFs).
+    pub fn ideal(mut self) -> Self {
+        self.errors = SensorErrors::none();
+        self
+    }
+
     /// Check every field; the error names the field and the value.
     pub fn validate(&self) -> Result<(), RadarError> {
+        self.errors.validate()?;
         let positive =
             [("reference_amplitude_adc", self.reference_amplitude_adc), ("reference_range_m", self.reference_range_m)];
         for (field, v) in positive {

@@ -53,7 +53,8 @@ pub(crate) struct CubePlan {
     /// closed-form kernel (W_a is that DFT), cheaper when M < the window, and untruncated.
     pub(crate) array_mode: bool,
     pub(crate) ula_len: usize,
-    pub(crate) array_window: Vec<f64>,
+    /// Hann window times each ULA element's fixed channel gain (`SensorErrors`).
+    pub(crate) array_window: Vec<Complex64>,
     /// e^{−j2π·i·p/N} for column i (row-major, A × M), split into real and imaginary parts.
     pub(crate) twiddle_re: Vec<f32>,
     pub(crate) twiddle_im: Vec<f32>,
@@ -75,6 +76,7 @@ impl CubePlan {
         ula_len: usize,
         azimuth_fft_size: usize,
         azimuth_window: usize,
+        ula_gains: &[Complex64],
     ) -> Self {
         let array_mode = 2 * ula_len < azimuth_window.min(geometry.azimuth_bins());
         let a = geometry.azimuth_bins();
@@ -90,7 +92,9 @@ impl CubePlan {
             }
         }
         let m1 = ula_len as f64 - 1.0;
-        let array_window = (0..ula_len).map(|p| 0.5 * (1.0 - (TAU * p as f64 / m1).cos())).collect();
+        let array_window = (0..ula_len)
+            .map(|p| ula_gains.get(p).copied().unwrap_or(Complex64::new(1.0, 0.0)) * (0.5 * (1.0 - (TAU * p as f64 / m1).cos())))
+            .collect();
         CubePlan {
             projections: Vec::new(),
             prepared: Vec::new(),

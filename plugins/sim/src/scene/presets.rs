@@ -189,6 +189,16 @@ struct Spec {
     grade: f64,
     wave: f64,
     humps_per_100m: f64,
+    /// Per-100 m-segment road half-width range per side, m.
+    hw_range: [f64; 2],
+    /// Per-segment building setback range from the sidewalk, m.
+    setback_range: [f64; 2],
+    /// Probability that a segment side has no buildings at all (a gap, a park, a field).
+    empty_side_prob: f64,
+    /// Roadside objects (bins, bollards, signs, poles, parked bicycles, hedges, trees) per 100 m.
+    roadside_per_100m: [f64; 2],
+    /// Sparse far structure (tree lines, hedges, farm buildings, rails that come and go).
+    far_structure: bool,
 }
 
 fn spec(p: Preset) -> Spec {
@@ -216,6 +226,11 @@ fn spec(p: Preset) -> Spec {
         grade: 0.01,
         wave: 0.3,
         humps_per_100m: 0.0,
+        hw_range: [2.5, 6.0],
+        setback_range: [0.0, 12.0],
+        empty_side_prob: 0.2,
+        roadside_per_100m: [2.0, 10.0],
+        far_structure: false,
     };
     match p {
         Preset::OpenRoad => Spec {
@@ -229,6 +244,9 @@ fn spec(p: Preset) -> Spec {
             cruise: 13.5,
             grade: 0.02,
             wave: 0.6,
+            hw_range: [3.0, 5.5],
+            roadside_per_100m: [1.0, 4.0],
+            far_structure: true,
             ..base
         },
         Preset::SuburbanTrees => Spec {
@@ -241,6 +259,9 @@ fn spec(p: Preset) -> Spec {
             cyclists_per_100m: 0.5,
             cruise: 9.0,
             humps_per_100m: 0.4,
+            hw_range: [2.5, 5.0],
+            setback_range: [2.0, 16.0],
+            empty_side_prob: 0.25,
             ..base
         },
         Preset::UrbanCanyon => Spec {
@@ -257,6 +278,9 @@ fn spec(p: Preset) -> Spec {
             grade: 0.015,
             wave: 0.2,
             humps_per_100m: 0.3,
+            hw_range: [2.5, 6.5],
+            setback_range: [0.0, 5.0],
+            empty_side_prob: 0.08,
             ..base
         },
         Preset::CampusCyclists => Spec {
@@ -271,6 +295,9 @@ fn spec(p: Preset) -> Spec {
             cars_oncoming_per_100m: 0.3,
             cruise: 5.5,
             humps_per_100m: 0.5,
+            hw_range: [2.5, 5.0],
+            setback_range: [3.0, 20.0],
+            empty_side_prob: 0.3,
             ..base
         },
         Preset::ParkingLot => Spec {
@@ -289,6 +316,7 @@ fn spec(p: Preset) -> Spec {
             cruise: 4.0,
             grade: 0.005,
             wave: 0.1,
+            hw_range: [3.0, 7.0],
             ..base
         },
         Preset::JunctionTraffic => Spec {
@@ -302,6 +330,9 @@ fn spec(p: Preset) -> Spec {
             junction_spacing: Some(90.0),
             cross_traffic: 3,
             cruise: 8.0,
+            hw_range: [3.0, 7.0],
+            setback_range: [0.0, 10.0],
+            empty_side_prob: 0.2,
             ..base
         },
         Preset::Mixed => Spec {
@@ -316,6 +347,10 @@ fn spec(p: Preset) -> Spec {
             cross_traffic: 2,
             cruise: 9.0,
             humps_per_100m: 0.3,
+            hw_range: [2.5, 7.0],
+            setback_range: [0.0, 20.0],
+            empty_side_prob: 0.3,
+            far_structure: true,
             ..base
         },
     }
@@ -324,19 +359,21 @@ fn spec(p: Preset) -> Spec {
 fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> {
     let mut segs = Vec::new();
     let mut left = length;
-    let mut sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+    let mut sign: f64;
     while left > 0.0 {
         let (straight, radius, angle): (f64, f64, f64) = match p {
-            Preset::OpenRoad => (rng.gen_range(150.0..300.0), rng.gen_range(250.0..500.0), rng.gen_range(0.15..0.35)),
-            Preset::SuburbanTrees => (rng.gen_range(60.0..120.0), rng.gen_range(50.0..90.0), rng.gen_range(0.4..0.9)),
-            Preset::UrbanCanyon => (rng.gen_range(150.0..250.0), rng.gen_range(80.0..150.0), rng.gen_range(0.1..0.3)),
-            Preset::CampusCyclists => (rng.gen_range(60.0..110.0), rng.gen_range(30.0..50.0), rng.gen_range(0.6..1.2)),
-            Preset::ParkingLot => (rng.gen_range(120.0..200.0), rng.gen_range(25.0..40.0), rng.gen_range(0.2..0.5)),
+            Preset::OpenRoad => (rng.gen_range(60.0..250.0), rng.gen_range(60.0..300.0), rng.gen_range(0.15..0.6)),
+            Preset::SuburbanTrees => (rng.gen_range(30.0..110.0), rng.gen_range(15.0..90.0), rng.gen_range(0.4..1.4)),
+            Preset::UrbanCanyon => (rng.gen_range(40.0..200.0), rng.gen_range(15.0..150.0), rng.gen_range(0.1..1.5)),
+            Preset::CampusCyclists => (rng.gen_range(30.0..100.0), rng.gen_range(15.0..50.0), rng.gen_range(0.5..1.5)),
+            Preset::ParkingLot => (rng.gen_range(40.0..160.0), rng.gen_range(15.0..40.0), rng.gen_range(0.3..1.5)),
             Preset::JunctionTraffic => {
-                (rng.gen_range(150.0..250.0), rng.gen_range(60.0..100.0), rng.gen_range(0.2..0.5))
+                (rng.gen_range(60.0..220.0), rng.gen_range(20.0..100.0), rng.gen_range(0.2..1.2))
             }
-            Preset::Mixed => (rng.gen_range(80.0..150.0), rng.gen_range(40.0..120.0), rng.gen_range(0.3..0.8)),
+            Preset::Mixed => (rng.gen_range(30.0..150.0), rng.gen_range(15.0..300.0), rng.gen_range(0.2..1.4)),
         };
+        // Turn direction: random (not alternating), so routes of two seeds differ in shape.
+        sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
         segs.push(Segment::Straight(straight.min(left)));
         left -= straight;
         if left <= 0.0 {
@@ -344,9 +381,79 @@ fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> 
         }
         segs.push(Segment::Arc { radius, angle: sign * angle });
         left -= radius * angle;
-        sign = -sign;
     }
     segs
+}
+
+/// Length of one layout segment, m.
+const SEGMENT_M: f64 = 100.0;
+/// Blend length at the start of a segment, m.
+const BLEND_M: f64 = 15.0;
+
+/// What one 100 m segment of road looks like (index 0 = left side, 1 = right).
+struct SegmentLayout {
+    hw: [f64; 2],
+    setback: [f64; 2],
+    built: [bool; 2],
+    height: f64,
+    parking: [bool; 2],
+}
+
+/// Vehicle (length, width, height), m: small car, sedan, van, truck or bus; `heavy` is the
+/// share of trucks and buses together.
+fn vehicle_dims(rng: &mut ChaCha8Rng, heavy: f64) -> (f64, f64, f64) {
+    let u: f64 = rng.gen_range(0.0..1.0);
+    let light = 1.0 - heavy;
+    if u < 0.3 * light {
+        (rng.gen_range(3.4..3.9), rng.gen_range(1.55..1.7), rng.gen_range(1.4..1.55))
+    } else if u < 0.8 * light {
+        (rng.gen_range(4.3..4.9), rng.gen_range(1.75..1.9), rng.gen_range(1.4..1.6))
+    } else if u < light {
+        (rng.gen_range(4.9..5.6), rng.gen_range(1.9..2.05), rng.gen_range(1.9..2.5))
+    } else if u < light + 0.6 * heavy {
+        (rng.gen_range(7.0..10.0), rng.gen_range(2.3..2.55), rng.gen_range(2.8..3.6))
+    } else {
+        (rng.gen_range(11.0..13.0), rng.gen_range(2.5..2.6), rng.gen_range(2.9..3.3))
+    }
+}
+
+/// One roadside object at `p` with heading `h`: a bin, bollard, sign, pole, parked bicycle,
+/// hedge piece or small tree.
+fn roadside_object(b: &mut Builder, rng: &mut ChaCha8Rng, p: [f64; 2], h: f64) {
+    match rng.gen_range(0..7) {
+        0 => {
+            let (w, d, z) = (rng.gen_range(0.5..1.2), rng.gen_range(0.5..0.9), rng.gen_range(0.9..1.4));
+            b.add_static(ObjectClass::Wall, vec![block(ObjectClass::Wall, 0.0, 0.0, 0.0, z, w, d)], p, h);
+        }
+        1 => {
+            b.add_static(ObjectClass::Pole, pole_parts(rng.gen_range(0.06..0.12), rng.gen_range(0.8..1.1)), p, 0.0);
+        }
+        2 => {
+            // Sign: a post and a plate facing along the road.
+            let z = rng.gen_range(2.0..2.6);
+            let mut parts = pole_parts(0.04, z);
+            parts.push(block(ObjectClass::Pole, 0.0, 0.0, z - 0.7, z, 0.05, rng.gen_range(0.5..0.9)));
+            b.add_static(ObjectClass::Pole, parts, p, h);
+        }
+        3 => {
+            b.add_static(ObjectClass::Pole, pole_parts(rng.gen_range(0.05..0.12), rng.gen_range(3.0..8.0)), p, 0.0);
+        }
+        4 => {
+            b.add_static(ObjectClass::Cyclist, vec![block(ObjectClass::Cyclist, 0.0, 0.0, 0.05, 1.0, 1.75, 0.4)], p, h);
+        }
+        5 => {
+            let len = rng.gen_range(2.0..8.0);
+            b.add_static(
+                ObjectClass::Hedge,
+                vec![block(ObjectClass::Hedge, 0.0, 0.0, -0.2, rng.gen_range(0.8..1.8), len, rng.gen_range(0.6..1.2))],
+                p,
+                h,
+            );
+        }
+        _ => {
+            b.add_static(ObjectClass::TreeTrunk, tree_parts(rng.gen_range(0.08..0.25), rng.gen_range(1.2..2.8)), p, 0.0);
+        }
+    }
 }
 
 struct Builder {
@@ -436,6 +543,41 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let mut b = Builder { objects: Vec::new() };
     let total = centre.length();
 
+    // Per-100 m segment layout (issue 11), from its own stream: half-width per side, building
+    // setback per side, whether the side is built up, a height scale. Values blend linearly
+    // over the first `BLEND_M` of a segment, so kerbs and facades step smoothly.
+    let mut lay_rng = ChaCha8Rng::seed_from_u64(rng.gen());
+    let hw_min = sp.hw_range[0].max(0.5 * hw + 1.2);
+    let hw_max = sp.hw_range[1].max(hw_min + 0.1);
+    let n_seg = (total / SEGMENT_M).ceil() as usize + 2;
+    let layout: Vec<SegmentLayout> = (0..n_seg)
+        .map(|_| SegmentLayout {
+            hw: [lay_rng.gen_range(hw_min..hw_max), lay_rng.gen_range(hw_min..hw_max)],
+            setback: [
+                lay_rng.gen_range(sp.setback_range[0]..sp.setback_range[1].max(sp.setback_range[0] + 0.1)),
+                lay_rng.gen_range(sp.setback_range[0]..sp.setback_range[1].max(sp.setback_range[0] + 0.1)),
+            ],
+            built: [!lay_rng.gen_bool(sp.empty_side_prob), !lay_rng.gen_bool(sp.empty_side_prob)],
+            height: lay_rng.gen_range(0.6..1.4),
+            parking: [lay_rng.gen_bool(0.7), lay_rng.gen_bool(0.7)],
+        })
+        .collect();
+    let seg_of = |s: f64| ((s.max(0.0) / SEGMENT_M) as usize).min(n_seg - 1);
+    let side_ix = |side: f64| if side > 0.0 { 0 } else { 1 };
+    let blend = |s: f64, f: &dyn Fn(&SegmentLayout) -> f64| {
+        let k = seg_of(s);
+        let into = s.max(0.0) - k as f64 * SEGMENT_M;
+        let cur = f(&layout[k]);
+        if k == 0 || into >= BLEND_M {
+            cur
+        } else {
+            let prev = f(&layout[k - 1]);
+            prev + (cur - prev) * into / BLEND_M
+        }
+    };
+    let hw_at = |s: f64, side: f64| blend(s, &|l: &SegmentLayout| l.hw[side_ix(side)]);
+    let edge_at = |s: f64, side: f64| hw_at(s, side) + parking_lane;
+
     // Junction positions along the route (cross roads perpendicular to it).
     let mut junctions = Vec::new();
     if let Some(spacing) = sp.junction_spacing {
@@ -493,7 +635,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             while s < total {
                 if clear(s, 1.0) {
-                    let (p, h) = along(&centre, s + 0.5, side * (edge + 0.1));
+                    let (p, h) = along(&centre, s + 0.5, side * (edge_at(s + 0.5, side) + 0.1));
                     b.add_static(
                         ObjectClass::Kerb,
                         vec![block(ObjectClass::Kerb, 0.0, 0.0, -0.2, 0.12, 1.0, 0.2)],
@@ -510,10 +652,18 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 let len = rng.gen_range(len_r[0]..len_r[1]);
                 let mid = s + 0.5 * len;
-                if rng.gen_bool(1.0 - gap.clamp(0.0, 1.0)) && rng.gen_bool(od.min(1.0)) && clear_span(s, s + len, 8.0) {
-                    let off = edge + sp.sidewalk + setback + 0.5 * depth + rng.gen_range(0.0..1.5);
+                let seg = &layout[seg_of(mid)];
+                let built = seg.built[side_ix(side)];
+                if built
+                    && rng.gen_bool(1.0 - gap.clamp(0.0, 1.0))
+                    && rng.gen_bool(od.min(1.0))
+                    && clear_span(s, s + len, 8.0)
+                {
+                    // The preset's own setback plus the segment's, with a ±2 m recess per building.
+                    let sb = (0.3 * setback + seg.setback[side_ix(side)] + rng.gen_range(-2.0..2.0)).max(0.0);
+                    let off = edge_at(mid, side) + sp.sidewalk + sb + 0.5 * depth;
                     let (p, h) = along(&centre, mid, side * off);
-                    let height = rng.gen_range(h_r[0]..h_r[1]);
+                    let height = (rng.gen_range(h_r[0]..h_r[1]) * seg.height).max(2.5);
                     b.add_static(
                         ObjectClass::Building,
                         vec![block(ObjectClass::Building, 0.0, 0.0, -0.5, height, len, depth)],
@@ -522,7 +672,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     );
                     // Front hedges of houses (suburban).
                     if sp.hedge_prob > 0.0 && rng.gen_bool(sp.hedge_prob) {
-                        let (hp, hh) = along(&centre, mid, side * (edge + sp.hedge_offset));
+                        let (hp, hh) = along(&centre, mid, side * (edge_at(mid, side) + sp.hedge_offset.min(sp.sidewalk + sb + 0.5)));
                         let hheight = rng.gen_range(1.0..1.9);
                         b.add_static(
                             ObjectClass::Hedge,
@@ -547,7 +697,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 let len = rng.gen_range(8.0..25.0);
                 if rng.gen_bool(sp.hedge_prob * od.min(1.0)) {
-                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (edge + sp.hedge_offset));
+                    let (hp, hh) = along(&centre, s + 0.5 * len, side * (edge_at(s, side) + sp.hedge_offset));
                     b.add_static(
                         ObjectClass::Hedge,
                         vec![block(ObjectClass::Hedge, 0.0, 0.0, -0.2, 1.6, len, 1.2)],
@@ -566,15 +716,11 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             while s < total {
                 for row in 0..2 {
                     if rng.gen_bool((sp.parked_per_100m * od / 80.0).clamp(0.0, 0.95)) {
-                        let off = hw + 2.6 + row as f64 * 5.2;
+                        let off = hw_at(s, side) + 2.6 + row as f64 * 5.2;
                         let (p, h) = along(&centre, s, side * off);
                         let yaw = h + FRAC_PI_2 + if rng.gen_bool(0.5) { 0.0 } else { PI } + rng.gen_range(-0.06..0.06);
-                        b.add_static(
-                            ObjectClass::Car,
-                            car_parts(rng.gen_range(4.2..4.9), rng.gen_range(1.75..1.95), rng.gen_range(1.4..1.7)),
-                            p,
-                            yaw,
-                        );
+                        let (l, w, h) = vehicle_dims(&mut rng, 0.15);
+                        b.add_static(ObjectClass::Car, car_parts(l, w, h), p, yaw);
                     }
                 }
                 s += 2.6;
@@ -582,10 +728,10 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         } else {
             for _ in 0..n_parked {
                 let s = rng.gen_range(0.0..total);
-                if !clear(s, 6.0) {
+                if !clear(s, 6.0) || !layout[seg_of(s)].parking[side_ix(side)] {
                     continue;
                 }
-                let (p, h) = along(&centre, s, side * (hw + 0.5 * parking_lane + rng.gen_range(-0.1..0.1)));
+                let (p, h) = along(&centre, s, side * (hw_at(s, side) + 0.5 * parking_lane + rng.gen_range(-0.1..0.1)));
                 let yaw = h + if side > 0.0 { PI } else { 0.0 } + rng.gen_range(-0.04..0.04);
                 if b.objects.iter().rev().take(40).any(|o| {
                     o.class == ObjectClass::Car
@@ -593,12 +739,8 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                 }) {
                     continue;
                 }
-                b.add_static(
-                    ObjectClass::Car,
-                    car_parts(rng.gen_range(4.0..4.9), rng.gen_range(1.7..1.9), rng.gen_range(1.4..1.65)),
-                    p,
-                    yaw,
-                );
+                let (l, w, h) = vehicle_dims(&mut rng, 0.2);
+                b.add_static(ObjectClass::Car, car_parts(l, w, h), p, yaw);
             }
         }
         // Trees.
@@ -606,7 +748,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = rng.gen_range(0.0..spacing);
             while s < total {
                 if clear(s, 3.0) && rng.gen_bool((0.85 * od).min(1.0)) {
-                    let off = edge + sp.tree_offset + rng.gen_range(-0.5..0.5);
+                    let off = edge_at(s, side) + sp.tree_offset + rng.gen_range(-0.5..0.5);
                     let (p, _) = along(&centre, s, side * off);
                     b.add_static(
                         ObjectClass::TreeTrunk,
@@ -623,7 +765,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = rng.gen_range(0.0..spacing) + if side > 0.0 { 0.0 } else { 0.5 * spacing };
             while s < total {
                 if clear(s, 1.0) && rng.gen_bool(od.min(1.0)) {
-                    let off = edge + sp.sidewalk.min(1.0) + 0.5;
+                    let off = edge_at(s, side) + sp.sidewalk.min(1.0) + 0.5;
                     let (p, _) = along(&centre, s, side * off);
                     b.add_static(
                         ObjectClass::Pole,
@@ -641,16 +783,18 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             let mut run_end = 0.0;
             let mut present = rng.gen_bool(0.5);
+            let mut rail_off = 7.0;
             while s < total {
                 if s >= run_end {
                     present = !present;
                     run_end = s + if present { rng.gen_range(30.0..90.0) } else { rng.gen_range(60.0..200.0) };
+                    rail_off = rng.gen_range(1.5..8.0);
                 }
                 if !present {
                     s += 4.0;
                     continue;
                 }
-                let (p, h) = along(&centre, s + 2.0, side * (hw + 7.0));
+                let (p, h) = along(&centre, s + 2.0, side * (hw_at(s, side) + rail_off));
                 let parts = vec![
                     block(ObjectClass::GuardRail, 0.0, 0.0, 0.45, 0.78, 4.0, 0.12),
                     block(ObjectClass::GuardRail, -1.9, 0.08, -0.2, 0.75, 0.12, 0.12),
@@ -664,7 +808,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 0.0;
             while s < total {
                 if clear(s, 2.0) && rng.gen_bool((0.8 * od).min(1.0)) {
-                    let (p, h) = along(&centre, s + 2.5, side * (edge + off));
+                    let (p, h) = along(&centre, s + 2.5, side * (edge_at(s, side) + off));
                     b.add_static(
                         ObjectClass::Fence,
                         vec![block(ObjectClass::Fence, 0.0, 0.0, 0.0, 1.8, 5.0, 0.05)],
@@ -673,6 +817,79 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     );
                 }
                 s += 5.0;
+            }
+        }
+        // Roadside objects, per 100 m segment: bins, bollards, signs, poles, parked bicycles,
+        // hedge pieces and trees on the verge or sidewalk.
+        if od > 0.0 {
+            for k in 0..n_seg {
+                let s0 = k as f64 * SEGMENT_M;
+                if s0 >= total {
+                    break;
+                }
+                let n = (0.5 * rng.gen_range(sp.roadside_per_100m[0]..sp.roadside_per_100m[1].max(sp.roadside_per_100m[0] + 0.1)) * od)
+                    .round() as usize;
+                for _ in 0..n {
+                    let s = s0 + rng.gen_range(0.0..SEGMENT_M);
+                    if s >= total || !clear(s, 2.0) {
+                        continue;
+                    }
+                    let lat = edge_at(s, side) + rng.gen_range(0.3..(sp.sidewalk + 1.5).max(0.8));
+                    let (p, h) = along(&centre, s, side * lat);
+                    roadside_object(&mut b, &mut rng, p, h);
+                }
+            }
+        }
+        // Sparse far structure (open country): tree lines, hedges and farm buildings that come
+        // and go per segment, at 6–40 m from the road.
+        if sp.far_structure && od > 0.0 {
+            for k in 0..n_seg {
+                let s0 = k as f64 * SEGMENT_M;
+                if s0 >= total {
+                    break;
+                }
+                if rng.gen_bool(0.45) {
+                    // A tree line (trunks every 5–11 m).
+                    let off = edge_at(s0, side) + rng.gen_range(4.0..30.0);
+                    let (a, l) = (s0 + rng.gen_range(0.0..50.0), rng.gen_range(30.0..100.0));
+                    let mut s = a;
+                    while s < (a + l).min(total) {
+                        let (p, _) = along(&centre, s, side * (off + rng.gen_range(-0.8..0.8)));
+                        b.add_static(ObjectClass::TreeTrunk, tree_parts(rng.gen_range(0.12..0.35), rng.gen_range(1.8..3.5)), p, 0.0);
+                        s += rng.gen_range(5.0..11.0);
+                    }
+                }
+                if rng.gen_bool(0.4) {
+                    // A field hedge.
+                    let off = edge_at(s0, side) + rng.gen_range(3.0..25.0);
+                    let len = rng.gen_range(15.0..70.0);
+                    let mid = s0 + rng.gen_range(0.0..60.0) + 0.5 * len;
+                    if mid < total {
+                        let (p, h) = along(&centre, mid, side * off);
+                        let height = rng.gen_range(1.0..2.2);
+                        b.add_static(
+                            ObjectClass::Hedge,
+                            vec![block(ObjectClass::Hedge, 0.0, 0.0, -0.2, height, len, rng.gen_range(0.8..2.0))],
+                            p,
+                            h,
+                        );
+                    }
+                }
+                if rng.gen_bool(0.2) {
+                    // A farm building or barn.
+                    let off = edge_at(s0, side) + rng.gen_range(10.0..38.0);
+                    let mid = s0 + rng.gen_range(0.0..SEGMENT_M);
+                    if mid < total {
+                        let (p, h) = along(&centre, mid, side * off);
+                        let (l, d, height) = (rng.gen_range(8.0..25.0), rng.gen_range(6.0..15.0), rng.gen_range(3.5..8.0));
+                        b.add_static(
+                            ObjectClass::Building,
+                            vec![block(ObjectClass::Building, 0.0, 0.0, -0.5, height, l, d)],
+                            p,
+                            h + rng.gen_range(-0.4..0.4),
+                        );
+                    }
+                }
             }
         }
     }
@@ -716,9 +933,10 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         for k in 0..((sp.cross_traffic as f64 * ad).round() as usize) {
             let lane = if k % 2 == 0 { cross.offset(-1.75) } else { cross.reversed().offset(-1.75) };
             let speed = rng.gen_range(5.0..10.0);
+            let (l, w, h) = vehicle_dims(&mut rng, 0.25);
             b.add(
                 ObjectClass::Car,
-                car_parts(rng.gen_range(4.2..4.8), 1.8, 1.5),
+                car_parts(l, w, h),
                 Motion::Path { path: Arc::new(lane), s0: rng.gen_range(-40.0..60.0), speed },
             );
         }
@@ -734,23 +952,21 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     for k in 0..n_ahead {
         let speed = sp.cruise * rng.gen_range(1.05..1.3) + 0.5;
         let s0 = if k == 0 { rng.gen_range(25.0..45.0) } else { rng.gen_range(25.0..total) };
-        b.add(
-            ObjectClass::Car,
-            car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
-            Motion::Path { path: same.clone(), s0, speed },
-        );
+        let (l, w, h) = vehicle_dims(&mut rng, 0.25);
+        b.add(ObjectClass::Car, car_parts(l, w, h), Motion::Path { path: same.clone(), s0, speed });
     }
     for k in 0..per(sp.cars_oncoming_per_100m) {
         let s0 = if k == 0 { total - rng.gen_range(40.0..90.0) } else { rng.gen_range(0.0..total) };
+        let (l, w, h) = vehicle_dims(&mut rng, 0.25);
         b.add(
             ObjectClass::Car,
-            car_parts(rng.gen_range(4.2..4.9), 1.8, 1.5),
+            car_parts(l, w, h),
             Motion::Path { path: oncoming.clone(), s0, speed: rng.gen_range(5.0..12.0) },
         );
     }
     for k in 0..per(sp.cyclists_per_100m) {
         let dir_same = k == 0 || rng.gen_bool(0.5);
-        let off = -(hw - 0.4);
+        let off = -(hw - rng.gen_range(0.3..0.9));
         let path = if dir_same { centre.offset(off) } else { centre.reversed().offset(off) };
         let s0 = if k == 0 { rng.gen_range(25.0..50.0) } else { rng.gen_range(0.0..total) };
         b.add(
@@ -761,12 +977,13 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     }
     for _ in 0..per(sp.peds_per_100m) {
         let s = rng.gen_range(0.0..total);
-        let speed = rng.gen_range(1.0..1.6);
-        if rng.gen_bool(0.25) {
-            // Crossing the road, starting after a wait.
+        // Some stand (waiting, chatting), the rest walk at 0.6–1.8 m/s.
+        let speed = if rng.gen_bool(0.15) { 0.0 } else { rng.gen_range(0.6..1.8) };
+        if rng.gen_bool(0.3) {
+            // Crossing the road, straight or diagonally, starting after a wait.
             let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            let (a, _) = along(&centre, s, side * (edge + 1.5));
-            let (c, _) = along(&centre, s + rng.gen_range(-2.0..2.0), -side * (edge + 1.5));
+            let (a, _) = along(&centre, s, side * (edge_at(s, side) + 1.5));
+            let (c, _) = along(&centre, s + rng.gen_range(-8.0..8.0), -side * (edge_at(s, -side) + 1.5));
             b.add(
                 ObjectClass::Pedestrian,
                 pedestrian_parts(),
@@ -774,7 +991,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             );
         } else {
             let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            let walk = centre.offset(side * (edge + 0.3 + 0.6 * sp.sidewalk.max(1.5)));
+            let walk = centre.offset(side * (edge + rng.gen_range(0.3..1.0) * (0.5 + sp.sidewalk.max(1.5))));
             let path = if rng.gen_bool(0.5) { walk } else { walk.reversed() };
             b.add(ObjectClass::Pedestrian, pedestrian_parts(), Motion::Path { path: Arc::new(path), s0: s, speed });
         }

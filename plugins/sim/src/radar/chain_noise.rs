@@ -1,0 +1,161 @@
+//! Thermal noise at cube level with the chain's correlation between neighbouring bins.
+//!
+//! The chain is linear, so the cube's noise is white ADC noise passed through it. This module
+//! does exactly that for the azimuth-only ULA channels: white circular complex Gaussian
+//! samples (σ per quadrature) on (samples × loops × ULA elements), the symmetric Hann window
+//! and the zero-padded FFT with the chain's scaling on each axis (range ÷ N_r, Doppler ÷ N_d,
+//! azimuth unscaled), then the crop. Marginals are those of white cube noise (the per-cell std
+//! is `RadarModel::cube_noise_std`), and neighbouring bins correlate as the windows make them:
+//! |ρ|² = |Σw²·e^{j2πn/N}|² / (Σw²)² per axis (2/3 complex for adjacent native Hann bins,
+//! ≈ 0.9 for 2× padded bins; phen. §2). Doppler and azimuth are cut out of the FFT period as
+//! one contiguous block of bins, which for white input is statistically the same block as the
+//! chain's fftshift-and-crop (the noise is stationary along every cyclic FFT axis).
+//!
+//! Cost: range and Doppler FFTs once per frame into `doppler_lines` (per kept range row and
+//! ULA element, the N_d-point Doppler spectrum), then the azimuth FFT per (row, Doppler bin)
+//! inside the row loop of the cube synthesis ([`ChainNoise::row_into`]).
+
+use num_complex::Complex32;
+use rayon::prelude::*;
+use rustfft::{Fft, FftPlanner};
+use std::sync::Arc;
+
+use super::noise::{NoiseTables, Xoshiro256pp};
+
+fn hann(m: usize) -> Vec<f32> {
+    if m <= 1 {
+        return vec![1.0; m];
+    }
+    (0..m).map(|n| (0.5 * (1.0 - (std::f64::consts::TAU * n as f64 / (m - 1) as f64).cos())) as f32).collect()
+}
+
+/// Plans and buffers of the chain-filtered noise (built once per model).
+pub(crate) struct ChainNoise {
+    ns: usize,
+    nl: usize,
+    m: usize,
+    nr_fft: usize,
+    nd_fft: usize,
+    na_fft: usize,
+    nr_out: usize,
+    nd_out: usize,
+    na_out: usize,
+    r0: usize,
+    wr: Vec<f32>,
+    wd: Vec<f32>,
+    wa: Vec<f32>,
+    fft_r: Arc<dyn Fft<f32>>,
+    fft_d: Arc<dyn Fft<f32>>,
+    pub(crate) fft_a: Arc<dyn Fft<f32>>,
+    range_lines: Vec<Complex32>,
+    /// (kept range row, ULA element) → N_d Doppler bins, scaled by 1/(N_r·N_d).
+    doppler_lines: Vec<Complex32>,
+}
+
+impl std::fmt::Debug for ChainNoise {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ChainNoise")
+            .field("adc", &(self.ns, self.nl, self.m))
+            .field("fft", &(self.nr_fft, self.nd_fft, self.na_fft))
+            .field("out", &(self.nr_out, self.nd_out, self.na_out))
+            .finish()
+    }
+}
+
+impl ChainNoise {
+    /// Plans for `ns` samples, `nl` loops and an `m`-element ULA through FFTs of the given
+    /// sizes, keeping `nr_out` range bins from `r0`, `nd_out` Doppler bins and `na_out`
+    /// azimuth bins.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        ns: usize,
+        nl: usize,
+        m: usize,
+        fft: (usize, usize, usize),
+        out: (usize, usize, usize),
+        r0: usize,
+    ) -> Self {
+        let mut planner = FftPlanner::<f32>::new();
+        ChainNoise {
+            ns,
+            nl,
+            m,
+            nr_fft: fft.0,
+            nd_fft: fft.1,
+            na_fft: fft.2,
+            nr_out: out.0,
+            nd_out: out.1.min(fft.1),
+            na_out: out.2.min(fft.2),
+            r0: r0.min(fft.0.saturating_sub(out.0)),
+            wr: hann(ns),
+            wd: hann(nl),
+            wa: hann(m),
+            fft_r: planner.plan_fft_forward(fft.0),
+            fft_d: planner.plan_fft_forward(fft.1),
+            fft_a: planner.plan_fft_forward(fft.2),
+            range_lines: Vec::new(),
+            doppler_lines: Vec::new(),
+        }
+    }
+
+    /// Draw one frame of ADC noise (σ per quadrature; streams from `seed`) and run the range
+    /// and Doppler stages.
+    pub(crate) fn prepare(&mut self, seed: u64, sigma: f32, tables: &NoiseTables) {
+        let (ns, nl, m, nr_fft, nd_fft) = (self.ns, self.nl, self.m, self.nr_fft, self.nd_fft);
+        self.range_lines.resize(nl * m * nr_fft, Complex32::default());
+        let (wr, fft_r) = (&self.wr, &self.fft_r);
+        let scratch_len = fft_r.get_inplace_scratch_len();
+        self.range_lines.par_chunks_mut(nr_fft).enumerate().for_each_init(
+            || vec![Complex32::default(); scratch_len],
+            |scratch, (line, x)| {
+                let mut r = Xoshiro256pp::new(seed, line as u64);
+                for (n, v) in x.iter_mut().enumerate() {
+                    *v = if n < ns {
+                        let bits = r.next_u64();
+                        let rho = sigma * wr[n] * tables.rayleigh((bits >> 32) as u32);
+                        let (c, s) = tables.phase(bits as u32);
+                        Complex32::new(rho * c, rho * s)
+                    } else {
+                        Complex32::default()
+                    };
+                }
+                fft_r.process_with_scratch(x, scratch);
+            },
+        );
+        let (nr_out, r0) = (self.nr_out, self.r0);
+        self.doppler_lines.resize(nr_out * m * nd_fft, Complex32::default());
+        let (wd, fft_d, range_lines) = (&self.wd, &self.fft_d, &self.range_lines);
+        let scale = 1.0 / (nr_fft as f32 * nd_fft as f32);
+        let scratch_len = fft_d.get_inplace_scratch_len();
+        self.doppler_lines.par_chunks_mut(m * nd_fft).enumerate().for_each_init(
+            || vec![Complex32::default(); scratch_len],
+            |scratch, (row, lines)| {
+                for (p, x) in lines.chunks_mut(nd_fft).enumerate() {
+                    for (l, v) in x.iter_mut().enumerate() {
+                        *v = if l < nl { range_lines[(l * m + p) * nr_fft + r0 + row] * (wd[l] * scale) } else {
+                            Complex32::default()
+                        };
+                    }
+                    fft_d.process_with_scratch(x, scratch);
+                }
+            },
+        );
+    }
+
+    /// The noise of one kept range row, (Doppler, azimuth) row-major, into `out`
+    /// (`nd_out × na_out`); `line` and `scratch` are caller-owned buffers (resized here).
+    pub(crate) fn row_into(&self, row: usize, out: &mut [Complex32], line: &mut Vec<Complex32>, scratch: &mut Vec<Complex32>) {
+        let (m, nd_fft, na_fft, na_out) = (self.m, self.nd_fft, self.na_fft, self.na_out);
+        line.resize(na_fft, Complex32::default());
+        scratch.resize(self.fft_a.get_inplace_scratch_len(), Complex32::default());
+        let lines = &self.doppler_lines[row * m * nd_fft..(row + 1) * m * nd_fft];
+        let a0 = (na_fft - na_out) / 2;
+        for d in 0..self.nd_out {
+            for (p, v) in line.iter_mut().enumerate() {
+                *v = if p < m { lines[p * nd_fft + d] * self.wa[p] } else { Complex32::default() };
+            }
+            self.fft_a.process_with_scratch(line, scratch);
+            out[d * na_out..(d + 1) * na_out].copy_from_slice(&line[a0..a0 + na_out]);
+        }
+    }
+}
