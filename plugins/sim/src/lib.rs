@@ -22,6 +22,21 @@
 //!   two-way attenuation for vegetation (3.1 dB/m, Weissberger at 77 GHz, phen. §6), mirror kind
 //!   for ghosts (concrete ε = 5.24 − 0.32j from ITU-R P.2040, metal). LiDAR material:
 //!   reflectivity, extra dropout (glass, phen. §6/§8), pass-through share (foliage gaps, mesh).
+//! - **Layout diversity** (issue 11, [`scene::presets`]): per 100 m segment of road, from the
+//!   scene seed, a half-width per side (2.5–7 m by preset), building setbacks (0–20 m) with
+//!   ±2 m recesses, gaps and whole empty sides, a height scale (×0.6–1.4) and parking per side;
+//!   bends of 15–300 m radius turning either way; 1–10 roadside objects per 100 m (bins,
+//!   bollards, signs, poles, parked bicycles, hedge pieces, small trees); vehicles drawn as
+//!   small car, sedan, van, truck or bus (vehicle RCS scaled by side area); pedestrians
+//!   standing, walking at 0.6–1.8 m/s or crossing diagonally; open road and mixed scenes get
+//!   sparse far structure (tree lines, field hedges, farm buildings; rails at 1.5–8 m that
+//!   come and go).
+//! - **Radar-side structure**: facades as discrete 0–10 dBsm centres every 1–3 m over the
+//!   diffuse σ0; fence and rail posts 0–10 dBsm; road clutter modulated by a world-fixed
+//!   log-normal field (≈ 4 dB rms) plus 0–10 dBsm strong road points; every phase and
+//!   fluctuation tied to the scatterer and the geometry (frozen speckle: a stopped radar in a
+//!   static scene gets identical noise-free cubes; car fluctuation redraws per degree of
+//!   aspect), pedestrians and cyclists Swerling 1 per frame.
 //! - **Presets**: seven, numbered like RaDelft's scenes with its split (train 1, 3, 4, 5, 7;
 //!   validation 2; test 6) — see [`scene::presets`] for the table. Same seed and config → the
 //!   same bytes; the route length follows the frame count.
@@ -58,8 +73,8 @@
 //! # Not modelled (simplifications)
 //! Motion during a LiDAR turn (sweeps are instantaneous), dual LiDAR returns and beam
 //! divergence, the road two-ray lobing (recommendation 11), double-bounce (2R) ghosts, wet
-//! roads, near-range leakage/DC (recommendation 14: the radar side owns sensor
-//! non-idealities), weather.
+//! roads, weather. Near-range leakage, DC, channel errors and chain-correlated noise are the
+//! radar model's ([`radar`] module docs).
 #![deny(missing_docs)]
 
 pub mod config;

@@ -50,7 +50,7 @@ fn expected_column(g: &PolarGeometry, s: &Scatterer) -> usize {
 fn lone_corner_reflector_lands_in_its_bins() {
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
         // Noise-free, off-grid: the peak is the nearest bin in range and in sin θ.
-        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
+        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal().noise_free()).unwrap();
         let g = model.geometry().clone();
         for (range, az) in [(8.3, 15.0), (31.7, -24.0), (45.2, 50.0), (3.1, -66.0)] {
             let s = at(range, az, 0.0, Vector3::zeros(), 10.0);
@@ -87,7 +87,7 @@ fn lone_corner_reflector_lands_in_its_bins() {
 
 #[test]
 fn peak_amplitude_follows_inverse_square_range_and_the_calibration() {
-    let mut model = RadarModel::new(SensorConfig::radelft(), RadarModelParams::default().noise_free()).unwrap();
+    let mut model = RadarModel::new(SensorConfig::radelft(), RadarModelParams::default().ideal().noise_free()).unwrap();
     let g = model.geometry().clone();
     // On-grid range, Doppler and azimuth: the peak is exactly a·√σ·(10/R)²·chain gain.
     let mut peaks = vec![];
@@ -197,7 +197,7 @@ fn cube_noise_is_rayleigh_with_the_stated_floor() {
 #[test]
 fn adc_noise_has_the_stated_std() {
     let sensor = SensorConfig::compact();
-    let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+    let model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
     let mut adc = AdcFrame::zeros(&sensor);
     model.synthesize_adc(&[], &mut ChaCha8Rng::seed_from_u64(4), &mut adc).unwrap();
     let n = adc.data.len() as f64;
@@ -212,7 +212,7 @@ fn adc_noise_has_the_stated_std() {
 #[test]
 fn same_seed_same_bytes_whatever_the_thread_count() {
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
-        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
         let scatterers: Vec<Scatterer> = (0..50)
             .map(|i| {
                 at(3.0 + i as f64 * 0.9, -60.0 + i as f64 * 2.5, (i % 7) as f64, Vector3::new(-5.0, 0.3, 0.0), 0.5)
@@ -301,7 +301,7 @@ fn bad_params_and_inputs_are_typed_errors() {
 
 #[test]
 fn invisible_scatterers_contribute_nothing() {
-    let mut model = RadarModel::new(SensorConfig::compact(), RadarModelParams::default().noise_free()).unwrap();
+    let mut model = RadarModel::new(SensorConfig::compact(), RadarModelParams::default().ideal().noise_free()).unwrap();
     // Behind the array, beyond the ADC's unambiguous range, zero RCS.
     let max_range = model.sensor().range_bin_m() * model.sensor().range_fft_size as f64;
     let list = [
@@ -321,7 +321,7 @@ fn invisible_scatterers_contribute_nothing() {
 #[test]
 fn psf_truncation_level_is_reported_and_low() {
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
-        let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+        let model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
         let levels = model.psf_truncation_db();
         println!("{}: truncation (range, Doppler, azimuth) {levels:.1?} dB", sensor.name);
         for (axis, level) in ["range", "Doppler", "azimuth"].iter().zip(levels) {

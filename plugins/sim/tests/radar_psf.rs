@@ -162,7 +162,7 @@ fn exact_reference(model: &RadarModel, scatterers: &[Scatterer], rows: &[usize])
 #[test]
 fn compact_psf_matches_direct_dft_chain() {
     let sensor = SensorConfig::compact();
-    let model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
+    let model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal().noise_free()).unwrap();
     let g = model.geometry().clone();
     // On-grid (range bin centre, Doppler bin centre, azimuth column centre) and off-grid
     // targets, all inside the unambiguous Doppler band (fold 0 everywhere), plus an
@@ -223,7 +223,7 @@ fn compact_psf_matches_direct_dft_chain() {
 #[test]
 fn radelft_psf_matches_direct_dft_chain_including_folding() {
     let sensor = SensorConfig::radelft();
-    let model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
+    let model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal().noise_free()).unwrap();
     let g = model.geometry().clone();
     // A folded fast mover (−7.3 m/s → +1.546 m/s, fold −1 in the lower part of the band
     // where it lands) and an off-grid static one at the same range row window.
@@ -285,7 +285,7 @@ fn radelft_psf_matches_direct_dft_chain_including_folding() {
 fn fast_path_matches_full_psf_without_noise() {
     // The adaptive truncation must not change a noise-free cube beyond the cap level.
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
-        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
+        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal().noise_free()).unwrap();
         let scatterers = vec![
             point(9.7, 10.0, 0.0, 1.0, 10.0, 0.0),
             point(30.2, -40.0, 5.0, -0.4, 0.1, 1.0),
@@ -305,7 +305,7 @@ fn adc_noise_through_the_chain_matches_the_cube_noise_model() {
     // σ_c = σ·√Σw_r²/N_r·√Σw_d²/N_d·√Σw_az²: pure ADC noise through the reference chain has
     // Rayleigh magnitudes with mean σ_c·√(π/2) = noise_floor().
     let sensor = SensorConfig::compact();
-    let model = RadarModel::new(sensor.clone(), RadarModelParams::default()).unwrap();
+    let model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
     let mut adc = AdcFrame::zeros(&sensor);
     model.synthesize_adc(&[], &mut ChaCha8Rng::seed_from_u64(21), &mut adc).unwrap();
     let rows: Vec<usize> = (0..model.geometry().range_bins()).step_by(2).collect();

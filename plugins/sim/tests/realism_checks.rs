@@ -95,7 +95,12 @@ fn leakage_sits_at_zero_doppler_in_the_first_rows() {
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
         let c = sensor_checks(&sensor, &RadarModelParams::default()).unwrap();
         println!("{}: leakage {:.1} dB above noise at {:?}", sensor.name, c.leakage_peak_db_above_noise, c.leakage_peak_bin);
-        assert!(c.leakage_peak_bin[0] <= 1, "{}: leakage peak at row {}", sensor.name, c.leakage_peak_bin[0]);
+        // Within a row of either end of the range axis: the complex-baseband range FFT is
+        // cyclic, so the DC's sidelobes also wrap into the last rows (RaDelft keeps FFT bins
+        // 10..509 of 512: bin 509 is 3 bins from DC, bin 10 ten).
+        let r = c.leakage_peak_bin[0];
+        let rows = sensor.geometry().unwrap().range_bins();
+        assert!(r.min(rows - 1 - r) <= 1, "{}: leakage peak at row {r} of {rows}", sensor.name);
         assert_eq!(c.leakage_peak_bin[1], c.zero_doppler_bin, "{}: leakage not at zero Doppler", sensor.name);
         assert!(c.leakage_peak_db_above_noise > 6.0, "{}: leakage only {:.1} dB", sensor.name, c.leakage_peak_db_above_noise);
         // An ideal sensor has none.

@@ -113,7 +113,9 @@ fn beam_table_matches_the_ruby_plus_model() {
 
 #[test]
 fn sweep_point_count_and_vertical_histogram_match_the_beam_model() {
-    let scene = generate(Preset::OpenRoad, 2, &params(400.0)).unwrap();
+    // The open road without its static objects (no far structure, no roadside objects): what
+    // the beams see is then the road, the sky and the actors.
+    let scene = generate(Preset::OpenRoad, 2, &SceneParams { object_density: 0.0, ..params(400.0) }).unwrap();
     let snap = scene.snapshot(0.0);
     let pose = radar_ogm_sim::ego::pose_on_route(&scene.ego_route, &scene.terrain, 30.0);
     let mut l = lidar(false, 0.0);
@@ -142,7 +144,7 @@ fn sweep_point_count_and_vertical_histogram_match_the_beam_model() {
         if (-20.0..=-6.0).contains(&el) {
             assert!((1800 - 140..=1800).contains(&n), "beam {b} ({el}°): {n} points");
         }
-        // Upward beams on an open road see (almost) only sky.
+        // Upward beams on an empty open road see (almost) only sky.
         if el >= 10.0 {
             assert!(n < 200, "beam {b} ({el}°): {n} points");
         }

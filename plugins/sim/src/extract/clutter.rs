@@ -24,7 +24,7 @@ pub const MODULATION_NODE_DB: f64 = 6.0;
 /// World lattice of the discrete strong road points, m.
 pub const STRONG_CELL_M: f64 = 14.0;
 /// Probability of a strong point per lattice cell (kept only on a road).
-pub const STRONG_PROBABILITY: f64 = 0.35;
+pub const STRONG_PROBABILITY: f64 = 0.15;
 
 fn q(v: f64, step: f64) -> u64 {
     (v / step).round() as i64 as u64

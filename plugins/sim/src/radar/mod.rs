@@ -47,14 +47,28 @@
 //! (128·32·10 instead of 256·128·86 samples) and cube values ≈ 10× smaller.
 //!
 //! # Thermal noise (phen. §2, recommendation 2)
-//! ADC: white circular complex Gaussian, std σ per quadrature on every sample. Cube: the chain
-//! is linear, so each cell is complex Gaussian with per-quadrature std
-//! σ_c = σ·√(Σw_r²)/N_r·√(Σw_d²)/N_d·√(Σw_az²) (Σw² = 3(M−1)/8 for the symmetric Hann); its
-//! magnitude is Rayleigh with mean σ_c·√(π/2) ([`RadarModel::noise_floor`]). The cube-level
-//! model adds this complex noise to the coherent signal **before** taking the magnitude (never
-//! magnitudes added). Simplification: the cube noise is white, while the chain correlates
-//! neighbouring bins (2/3 for adjacent native Hann bins, ≈ 0.9 for 2× padded bins, phen. §2);
-//! marginal statistics match exactly, the neighbour correlation does not.
+//! ADC: white circular complex Gaussian, std σ per quadrature on every sample. Cube
+//! ([`NoiseModel::Chain`], the default): the same white noise drawn on (samples × loops ×
+//! azimuth-only ULA elements) and passed through the chain's symmetric Hann windows and
+//! zero-padded FFTs with its scaling (`chain_noise.rs`), so each cell is complex Gaussian with
+//! per-quadrature std σ_c = σ·√(Σw_r²)/N_r·√(Σw_d²)/N_d·√(Σw_az²) (Σw² = 3(M−1)/8; Rayleigh
+//! magnitude with mean σ_c·√(π/2), [`RadarModel::noise_floor`]) **and** neighbouring bins
+//! correlate as after the frontend: lag-1 power correlation |Σw²e^{j2πn/N}|²/(Σw²)² =
+//! 0.82 / 0.45 / 0.92 (range / Doppler / azimuth) on `radelft`, 0.82 / 0.47 / 0.99 on
+//! `compact` (measured on the frontend's output of white ADC noise in
+//! `tests/sim_frontend_agreement.rs`). The noise is added to the coherent signal **before**
+//! the magnitude (never magnitudes added). [`NoiseModel::White`] keeps the older independent
+//! per-cell noise (same marginals).
+//!
+//! # Sensor non-idealities (phen. §3, recommendation 14; [`SensorErrors`])
+//! Fixed per sensor, applied identically at both levels: a complex gain per virtual channel
+//! (phase 6° rms, amplitude 0.6 dB rms) — far azimuth sidelobe floor ≈ (δa² + δφ²)/(η·N):
+//! measured −29.7 dB on `compact` (10 elements; −50 dB without errors), −35 dB for
+//! `radelft`'s 86-element array factor; an ego-attached leakage return at 0.3 m (zero Doppler,
+//! boresight) and an ADC DC offset (zero range, Doppler and angle), whose range sidelobes fall
+//! in the first kept rows (compact: 25 dB above the mean noise in row 0 at zero Doppler).
+//! **Limit:** on `radelft` at cube level (closed-form azimuth kernel) the channel errors are
+//! not applied (its ADC level has them); `compact` (array-domain azimuth) has them exactly.
 //!
 //! # Cube level: the chain's PSF (phen. §3, recommendation 1)
 //! Each scatterer is placed directly in the complex cube as the exact response of the chain

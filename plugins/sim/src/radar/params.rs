@@ -111,8 +111,8 @@ impl Default for SensorErrors {
             channel_amplitude_db_rms: 0.6,
             seed: 0x0CA1_1B4A,
             leakage_range_m: 0.3,
-            leakage_rcs_m2: 2e-7,
-            dc_offset_adc: 4.0,
+            leakage_rcs_m2: 5e-8,
+            dc_offset_adc: 2.0,
         }
     }
 }

@@ -278,9 +278,9 @@ fn spec(p: Preset) -> Spec {
             grade: 0.015,
             wave: 0.2,
             humps_per_100m: 0.3,
-            hw_range: [2.5, 6.5],
-            setback_range: [0.0, 5.0],
-            empty_side_prob: 0.08,
+            hw_range: [2.5, 4.5],
+            setback_range: [0.0, 4.0],
+            empty_side_prob: 0.05,
             ..base
         },
         Preset::CampusCyclists => Spec {
@@ -331,8 +331,8 @@ fn spec(p: Preset) -> Spec {
             cross_traffic: 3,
             cruise: 8.0,
             hw_range: [3.0, 7.0],
-            setback_range: [0.0, 10.0],
-            empty_side_prob: 0.2,
+            setback_range: [0.0, 16.0],
+            empty_side_prob: 0.3,
             ..base
         },
         Preset::Mixed => Spec {
@@ -715,7 +715,9 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let mut s = 2.0;
             while s < total {
                 for row in 0..2 {
-                    if rng.gen_bool((sp.parked_per_100m * od / 80.0).clamp(0.0, 0.95)) {
+                    // Occupancy varies per segment (a full row, a half-empty one, an empty area).
+                    let occupancy = if layout[seg_of(s)].parking[side_ix(side)] { 1.0 } else { 0.25 };
+                    if rng.gen_bool((occupancy * sp.parked_per_100m * od / 80.0).clamp(0.0, 0.95)) {
                         let off = hw_at(s, side) + 2.6 + row as f64 * 5.2;
                         let (p, h) = along(&centre, s, side * off);
                         let yaw = h + FRAC_PI_2 + if rng.gen_bool(0.5) { 0.0 } else { PI } + rng.gen_range(-0.06..0.06);
