@@ -60,6 +60,10 @@ pub struct Score {
     pub mae_m: f64,
     /// Mean mIoU over frames.
     pub miou: f64,
+    /// Part of the MAE from predictions nearer than the label (false early returns), m.
+    pub early_m: f64,
+    /// Part of the MAE from predictions farther than the label (misses, late returns), m.
+    pub late_m: f64,
 }
 
 /// All scores of one scene.
@@ -122,9 +126,9 @@ pub fn three_times_median(cube: &RdaCube, evaluator: &Evaluator, factor: f32) ->
         vals.extend(valid.iter().map(|&a| map[r * na + a]));
         vals.sort_by(f32::total_cmp);
         let med = vals.get(vals.len() / 2).copied().unwrap_or(0.0);
-        for a in 0..na {
-            if out[a] == nr && map[r * na + a] > factor * med {
-                out[a] = r;
+        for (o, &x) in out.iter_mut().zip(&map[r * na..(r + 1) * na]) {
+            if *o == nr && x > factor * med {
+                *o = r;
             }
         }
     }
@@ -209,6 +213,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let prior_loso = fit_column_prior(&loso, &geometry)?;
         let names = ["always-no-hit", "prior", "prior-loso", "3x-median", "cfar-ism"];
         let mut seqs: BTreeMap<&str, SequenceMetrics> = names.iter().map(|&n| (n, SequenceMetrics::new(n))).collect();
+        // (early, late) error sums in bins per method, over frames × valid columns.
+        let mut split: BTreeMap<&str, (usize, usize)> = names.iter().map(|&n| (n, (0, 0))).collect();
+        let mut cells = 0usize;
         let mut cfar = if args.no_cfar {
             None
         } else {
@@ -225,18 +232,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     nohit_cols += 1;
                 }
             }
-            let push = |seqs: &mut BTreeMap<&str, SequenceMetrics>, name: &str, fr: &FirstReturn| -> anyhow::Result<()> {
+            cells += evaluator.valid_columns().len();
+            let tally = |split: &mut BTreeMap<&str, (usize, usize)>, name: &str, fr: &FirstReturn| {
+                if let Some(e) = split.get_mut(name) {
+                    for &a in evaluator.valid_columns() {
+                        let (p, t) = (fr.bins()[a], label.bins()[a]);
+                        if p < t {
+                            e.0 += t - p;
+                        } else {
+                            e.1 += p - t;
+                        }
+                    }
+                }
+            };
+            let push = |seqs: &mut BTreeMap<&str, SequenceMetrics>,
+                        split: &mut BTreeMap<&str, (usize, usize)>,
+                        name: &str,
+                        fr: &FirstReturn|
+             -> anyhow::Result<()> {
                 let m = evaluator.frame_first_returns(fr, label)?;
                 if let Some(q) = seqs.get_mut(name) {
                     q.push(m);
                 }
+                tally(split, name, fr);
                 Ok(())
             };
-            push(&mut seqs, "always-no-hit", &no_hit)?;
-            push(&mut seqs, "prior", &prior)?;
-            push(&mut seqs, "prior-loso", &prior_loso)?;
+            push(&mut seqs, &mut split, "always-no-hit", &no_hit)?;
+            push(&mut seqs, &mut split, "prior", &prior)?;
+            push(&mut seqs, &mut split, "prior-loso", &prior_loso)?;
             let cube = s.reader.cube(k).with_context(|| format!("scene {} frame {k}", s.number))?;
-            push(&mut seqs, "3x-median", &three_times_median(&cube, &evaluator, 3.0)?)?;
+            push(&mut seqs, &mut split, "3x-median", &three_times_median(&cube, &evaluator, 3.0)?)?;
             if let Some(e) = cfar.as_mut() {
                 let input = EstimatorInput::new(&cube, s.reader.timestamps()[k])
                     .with_pose(s.reader.poses()[k])
@@ -246,6 +271,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 if let Some(q) = seqs.get_mut("cfar-ism") {
                     q.push(m);
                 }
+                tally(&mut split, "cfar-ism", &est.first_return);
             }
         }
         let mut methods = Vec::new();
@@ -255,7 +281,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 continue;
             }
             let sm = q.summary()?;
-            methods.push(Score { method: n.into(), mae_m: sm.mae_m, miou: sm.miou });
+            let (e, l) = split[n];
+            let per = geometry.range_bin_m() / cells.max(1) as f64;
+            methods.push(Score { method: n.into(), mae_m: sm.mae_m, miou: sm.miou, early_m: e as f64 * per, late_m: l as f64 * per });
         }
         let profile_correlation = other.as_ref().and_then(|o| {
             o.iter()

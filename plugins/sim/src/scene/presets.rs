@@ -267,7 +267,7 @@ fn spec(p: Preset) -> Spec {
         Preset::UrbanCanyon => Spec {
             half_width: 3.25,
             sidewalk: 3.0,
-            buildings: Some((3.0, [12.0, 30.0], 12.0, [10.0, 22.0], 0.04)),
+            buildings: Some((3.0, [12.0, 30.0], 12.0, [10.0, 22.0], 0.1)),
             parked_per_100m: 13.0,
             pole_spacing: Some(22.0),
             peds_per_100m: 4.0,
@@ -280,7 +280,7 @@ fn spec(p: Preset) -> Spec {
             humps_per_100m: 0.3,
             hw_range: [2.5, 4.5],
             setback_range: [0.0, 4.0],
-            empty_side_prob: 0.05,
+            empty_side_prob: 0.1,
             ..base
         },
         Preset::CampusCyclists => Spec {
@@ -320,7 +320,7 @@ fn spec(p: Preset) -> Spec {
             ..base
         },
         Preset::JunctionTraffic => Spec {
-            buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.1)),
+            buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.25)),
             parked_per_100m: 5.0,
             pole_spacing: Some(25.0),
             peds_per_100m: 2.0,
@@ -332,7 +332,7 @@ fn spec(p: Preset) -> Spec {
             cruise: 8.0,
             hw_range: [3.0, 7.0],
             setback_range: [0.0, 16.0],
-            empty_side_prob: 0.3,
+            empty_side_prob: 0.35,
             ..base
         },
         Preset::Mixed => Spec {
@@ -365,7 +365,7 @@ fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> 
             Preset::OpenRoad => (rng.gen_range(60.0..250.0), rng.gen_range(60.0..300.0), rng.gen_range(0.15..0.6)),
             Preset::SuburbanTrees => (rng.gen_range(30.0..110.0), rng.gen_range(15.0..90.0), rng.gen_range(0.4..1.4)),
             Preset::UrbanCanyon => (rng.gen_range(40.0..200.0), rng.gen_range(15.0..150.0), rng.gen_range(0.1..1.5)),
-            Preset::CampusCyclists => (rng.gen_range(30.0..100.0), rng.gen_range(15.0..50.0), rng.gen_range(0.5..1.5)),
+            Preset::CampusCyclists => (rng.gen_range(30.0..100.0), rng.gen_range(25.0..50.0), rng.gen_range(0.5..1.2)),
             Preset::ParkingLot => (rng.gen_range(40.0..160.0), rng.gen_range(15.0..40.0), rng.gen_range(0.3..1.5)),
             Preset::JunctionTraffic => {
                 (rng.gen_range(60.0..220.0), rng.gen_range(20.0..100.0), rng.gen_range(0.2..1.2))
@@ -559,7 +559,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             ],
             built: [!lay_rng.gen_bool(sp.empty_side_prob), !lay_rng.gen_bool(sp.empty_side_prob)],
             height: lay_rng.gen_range(0.6..1.4),
-            parking: [lay_rng.gen_bool(0.7), lay_rng.gen_bool(0.7)],
+            parking: [lay_rng.gen_bool(0.55), lay_rng.gen_bool(0.55)],
         })
         .collect();
     let seg_of = |s: f64| ((s.max(0.0) / SEGMENT_M) as usize).min(n_seg - 1);
