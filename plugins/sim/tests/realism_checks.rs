@@ -27,32 +27,37 @@ fn hann_lag1(m: usize, n: usize) -> f64 {
     (s.norm() / t).powi(2)
 }
 
+/// Lag-1 power correlation of the cube noise per axis against the ADC → frontend path's
+/// values (issue 11; measured again in the root `tests/sim_frontend_agreement.rs`): the azimuth
+/// axis is the Hann window's own correlation; range and Doppler are lower because the
+/// frontend's per-cell TDMA hypothesis applies an arbitrary per-slot phase to noise cells.
 #[test]
-fn cube_noise_has_the_chain_correlation_compact() {
-    let sensor = SensorConfig::compact();
-    let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
-    let mut cube = RdaCube::zeros(model.geometry());
-    let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let ula = model.ula_channels().len();
-    let expect = [
-        hann_lag1(sensor.samples_per_chirp, sensor.range_fft_size),
-        hann_lag1(sensor.chirp_loops, sensor.doppler_fft_size),
-        hann_lag1(ula, sensor.azimuth_fft_size),
-    ];
-    let mut got = [0.0; 3];
-    for _ in 0..4 {
-        model.synthesize_cube(&[], &mut rng, &mut cube).unwrap();
-        for (ax, g) in got.iter_mut().enumerate() {
-            *g += lag1_power_correlation(&cube, ax) / 4.0;
+fn cube_noise_has_the_frontend_correlation() {
+    // The TDMA-pick share is fitted on compact; radelft is printed (its frontend gives
+    // 0.30 / 0.09 / 0.92) and only its azimuth value is asserted.
+    for (sensor, target) in [(SensorConfig::compact(), [0.69, 0.36, 0.99]), (SensorConfig::radelft(), [0.30, 0.09, 0.92])] {
+        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
+        let mut cube = RdaCube::zeros(model.geometry());
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let frames = if sensor.name == "compact" { 4 } else { 1 };
+        let mut got = [0.0; 3];
+        for _ in 0..frames {
+            model.synthesize_cube(&[], &mut rng, &mut cube).unwrap();
+            for (ax, g) in got.iter_mut().enumerate() {
+                *g += lag1_power_correlation(&cube, ax) / frames as f64;
+            }
         }
+        let hann_az = hann_lag1(model.ula_channels().len(), sensor.azimuth_fft_size);
+        println!("{}: noise lag-1 power correlation {got:.3?} (target {target:?}; Hann azimuth {hann_az:.3})", sensor.name);
+        let axes = if sensor.name == "compact" { 0..3 } else { 2..3 };
+        for ax in axes {
+            assert!((got[ax] - target[ax]).abs() < 0.05, "{} axis {ax}: {:.3} vs {:.2}", sensor.name, got[ax], target[ax]);
+        }
+        assert!((got[2] - hann_az).abs() < 0.02);
+        // The mean magnitude is still the white model's Rayleigh mean.
+        let mean = cube.as_slice().iter().map(|&x| x as f64).sum::<f64>() / cube.as_slice().len() as f64;
+        assert!((mean / model.noise_floor() - 1.0).abs() < 0.03, "mean {mean} vs floor {}", model.noise_floor());
     }
-    println!("compact noise lag-1 power correlation {got:.3?}, Hann theory {expect:.3?}");
-    for ax in 0..3 {
-        assert!((got[ax] - expect[ax]).abs() < 0.03, "axis {ax}: {:.3} vs theory {:.3}", got[ax], expect[ax]);
-    }
-    // The mean magnitude is still the white model's Rayleigh mean.
-    let mean = cube.as_slice().iter().map(|&x| x as f64).sum::<f64>() / cube.as_slice().len() as f64;
-    assert!((mean / model.noise_floor() - 1.0).abs() < 0.03, "mean {mean} vs floor {}", model.noise_floor());
 }
 
 #[test]

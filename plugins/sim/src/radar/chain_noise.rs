@@ -13,7 +13,8 @@
 //!
 //! Cost: range and Doppler FFTs once per frame into `doppler_lines` (per kept range row and
 //! ULA element, the N_d-point Doppler spectrum), then the azimuth FFT per (row, Doppler bin)
-//! inside the row loop of the cube synthesis ([`ChainNoise::row_into`]).
+//! inside the row loop of the cube synthesis ([`ChainNoise::row_into`]), with a random TDMA fold
+//! hypothesis per (range, Doppler) cell as the frontend's per-cell test picks one on noise.
 
 use num_complex::Complex32;
 use rayon::prelude::*;
@@ -29,6 +30,13 @@ fn hann(m: usize) -> Vec<f32> {
     (0..m).map(|n| (0.5 * (1.0 - (std::f64::consts::TAU * n as f64 / (m - 1) as f64).cos())) as f32).collect()
 }
 
+/// Share of noise cells whose TDMA fold pick is arbitrary (uniform over the N_tx hypotheses);
+/// the others keep the zero-fold hypothesis. Fitted on `compact` so that the lag-1 power
+/// correlation matches the ADC → frontend path (0.69 / 0.36 range / Doppler); the frontend's
+/// picks on noise are not independent per cell (neighbouring noise cells correlate), which a
+/// fully random pick (share 1: 0.46 / 0.26) overstates.
+const TDMA_RANDOM_SHARE: f64 = 0.26;
+
 /// Plans and buffers of the chain-filtered noise (built once per model).
 pub(crate) struct ChainNoise {
     ns: usize,
@@ -43,13 +51,17 @@ pub(crate) struct ChainNoise {
     r0: usize,
     wr: Vec<f32>,
     wd: Vec<f32>,
-    wa: Vec<f32>,
     fft_r: Arc<dyn Fft<f32>>,
     fft_d: Arc<dyn Fft<f32>>,
     pub(crate) fft_a: Arc<dyn Fft<f32>>,
     range_lines: Vec<Complex32>,
     /// (kept range row, ULA element) → N_d Doppler bins, scaled by 1/(N_r·N_d).
     doppler_lines: Vec<Complex32>,
+    /// TX slot of each ULA element and the number of slots (TDMA hypotheses).
+    n_tx: usize,
+    /// w[p]·e^{−j2π·slot(p)·h/N_tx} for every hypothesis h (row-major, N_tx × M).
+    tdma_window: Vec<Complex32>,
+    seed: u64,
 }
 
 impl std::fmt::Debug for ChainNoise {
@@ -66,15 +78,15 @@ impl ChainNoise {
     /// Plans for `ns` samples, `nl` loops and an `m`-element ULA through FFTs of the given
     /// sizes, keeping `nr_out` range bins from `r0`, `nd_out` Doppler bins and `na_out`
     /// azimuth bins.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
-        ns: usize,
-        nl: usize,
-        m: usize,
+        (ns, nl): (usize, usize),
+        slots: Vec<usize>,
+        n_tx: usize,
         fft: (usize, usize, usize),
         out: (usize, usize, usize),
         r0: usize,
     ) -> Self {
+        let m = slots.len();
         let mut planner = FftPlanner::<f32>::new();
         ChainNoise {
             ns,
@@ -89,18 +101,30 @@ impl ChainNoise {
             r0: r0.min(fft.0.saturating_sub(out.0)),
             wr: hann(ns),
             wd: hann(nl),
-            wa: hann(m),
             fft_r: planner.plan_fft_forward(fft.0),
             fft_d: planner.plan_fft_forward(fft.1),
             fft_a: planner.plan_fft_forward(fft.2),
             range_lines: Vec::new(),
             doppler_lines: Vec::new(),
+            n_tx: n_tx.max(1),
+            tdma_window: (0..n_tx.max(1))
+                .flat_map(|h| {
+                    let wa = hann(m);
+                    let slots = slots.clone();
+                    (0..m).map(move |p| {
+                        let ph = -std::f64::consts::TAU * (slots[p] as f64 * h as f64 / n_tx.max(1) as f64);
+                        Complex32::new((wa[p] as f64 * ph.cos()) as f32, (wa[p] as f64 * ph.sin()) as f32)
+                    })
+                })
+                .collect(),
+            seed: 0,
         }
     }
 
     /// Draw one frame of ADC noise (σ per quadrature; streams from `seed`) and run the range
     /// and Doppler stages.
     pub(crate) fn prepare(&mut self, seed: u64, sigma: f32, tables: &NoiseTables) {
+        self.seed = seed;
         let (ns, nl, m, nr_fft, nd_fft) = (self.ns, self.nl, self.m, self.nr_fft, self.nd_fft);
         self.range_lines.resize(nl * m * nr_fft, Complex32::default());
         let (wr, fft_r) = (&self.wr, &self.fft_r);
@@ -151,8 +175,19 @@ impl ChainNoise {
         let lines = &self.doppler_lines[row * m * nd_fft..(row + 1) * m * nd_fft];
         let a0 = (na_fft - na_out) / 2;
         for d in 0..self.nd_out {
+            // The frontend's TDMA correction picks a fold hypothesis per (range, Doppler) cell;
+            // on noise the pick is arbitrary, so each cell gets a random one: a per-slot phase
+            // e^{−j2π·s·h/N_tx} on its elements (this, not the windows, decorrelates noise
+            // between neighbouring range and Doppler bins after the frontend).
+            let bits = Xoshiro256pp::new(self.seed ^ 0x7D3A, (row * self.nd_out + d) as u64).next_u64();
+            let h = if ((bits >> 40) as f64) < TDMA_RANDOM_SHARE * (1u64 << 24) as f64 {
+                ((bits & 0xFFFF) % self.n_tx as u64) as usize
+            } else {
+                0
+            };
+            let w = &self.tdma_window[h * m..(h + 1) * m];
             for (p, v) in line.iter_mut().enumerate() {
-                *v = if p < m { lines[p * nd_fft + d] * self.wa[p] } else { Complex32::default() };
+                *v = if p < m { lines[p * nd_fft + d] * w[p] } else { Complex32::default() };
             }
             self.fft_a.process_with_scratch(line, scratch);
             out[d * na_out..(d + 1) * na_out].copy_from_slice(&line[a0..a0 + na_out]);

@@ -53,10 +53,13 @@
 //! zero-padded FFTs with its scaling (`chain_noise.rs`), so each cell is complex Gaussian with
 //! per-quadrature std σ_c = σ·√(Σw_r²)/N_r·√(Σw_d²)/N_d·√(Σw_az²) (Σw² = 3(M−1)/8; Rayleigh
 //! magnitude with mean σ_c·√(π/2), [`RadarModel::noise_floor`]) **and** neighbouring bins
-//! correlate as after the frontend: lag-1 power correlation |Σw²e^{j2πn/N}|²/(Σw²)² =
-//! 0.82 / 0.45 / 0.92 (range / Doppler / azimuth) on `radelft`, 0.82 / 0.47 / 0.99 on
-//! `compact` (measured on the frontend's output of white ADC noise in
-//! `tests/sim_frontend_agreement.rs`). The noise is added to the coherent signal **before**
+//! correlate as after the frontend. The windows alone give a lag-1 power correlation
+//! |Σw²e^{j2πn/N}|²/(Σw²)² of 0.82 / 0.47 / 0.99 (range / Doppler / azimuth) on `compact`;
+//! the frontend's output of white ADC noise measures 0.68 / 0.34 / 0.99 (`radelft`: 0.30 /
+//! 0.09 / 0.92), lower in range and Doppler because its per-cell TDMA fold test puts an
+//! arbitrary per-slot phase on noise cells. The model draws such a pick for 26 % of the cells
+//! (fitted on `compact`: 0.69 / 0.35 / 0.99; on `radelft` only the azimuth value is matched,
+//! range/Doppler are printed by `tests/sim_frontend_agreement.rs`). The noise is added to the coherent signal **before**
 //! the magnitude (never magnitudes added). [`NoiseModel::White`] keeps the older independent
 //! per-cell noise (same marginals).
 //!

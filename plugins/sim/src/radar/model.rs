@@ -117,9 +117,9 @@ impl RadarModel {
         );
         let (nr_out, nd_out, na_out) = geometry.cube_shape();
         let chain_noise = ChainNoise::new(
-            sensor.samples_per_chirp,
-            sensor.chirp_loops,
-            ula.len(),
+            (sensor.samples_per_chirp, sensor.chirp_loops),
+            ula.iter().map(|&c| va.tx_slot_of(c)).collect(),
+            sensor.tx_slots(),
             (sensor.range_fft_size, sensor.doppler_fft_size, sensor.azimuth_fft_size),
             (nr_out, nd_out, na_out),
             sensor.range_crop.start,
