@@ -243,7 +243,13 @@ fn noise_correlation_matches_the_frontend() {
         // azimuth (window) correlation is asserted, range and Doppler are printed.
         let axes = if sensor.name == "compact" { 0..3 } else { 2..3 };
         for ax in axes {
-            assert!((f[ax] - c[ax]).abs() < 0.05, "{} axis {ax}: frontend {:.3} vs cube {:.3}", sensor.name, f[ax], c[ax]);
+            assert!(
+                (f[ax] - c[ax]).abs() < 0.05,
+                "{} axis {ax}: frontend {:.3} vs cube {:.3}",
+                sensor.name,
+                f[ax],
+                c[ax]
+            );
         }
     }
 }

@@ -283,18 +283,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let sm = q.summary()?;
             let (e, l) = split[n];
             let per = geometry.range_bin_m() / cells.max(1) as f64;
-            methods.push(Score { method: n.into(), mae_m: sm.mae_m, miou: sm.miou, early_m: e as f64 * per, late_m: l as f64 * per });
+            methods.push(Score {
+                method: n.into(),
+                mae_m: sm.mae_m,
+                miou: sm.miou,
+                early_m: e as f64 * per,
+                late_m: l as f64 * per,
+            });
         }
         let profile_correlation = other.as_ref().and_then(|o| {
-            o.iter()
-                .find(|x| x.number == s.number)
-                .map(|x| {
-                    let (p, q) = (profile(&s.labels, &geometry), profile(&x.labels, &geometry));
-                    let cols = evaluator.valid_columns();
-                    let pv: Vec<f64> = cols.iter().map(|&a| p[a]).collect();
-                    let qv: Vec<f64> = cols.iter().map(|&a| q[a]).collect();
-                    pearson(&pv, &qv)
-                })
+            o.iter().find(|x| x.number == s.number).map(|x| {
+                let (p, q) = (profile(&s.labels, &geometry), profile(&x.labels, &geometry));
+                let cols = evaluator.valid_columns();
+                let pv: Vec<f64> = cols.iter().map(|&a| p[a]).collect();
+                let qv: Vec<f64> = cols.iter().map(|&a| q[a]).collect();
+                pearson(&pv, &qv)
+            })
         });
         report.push(SceneScores {
             scene: s.number,
@@ -306,7 +310,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     print_table(&report);
     if let Some(p) = &args.json {
-        std::fs::write(p, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", p.display()))?;
+        std::fs::write(p, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
 }

@@ -22,16 +22,16 @@ use anyhow::Context;
 use clap::ArgAction;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use radar_ogm::adc::AdcFrame;
 use radar_ogm::dataset::{pose_to_row, write_labels, SceneMeta, SceneWriter};
+use radar_ogm::frontend::RadarFrontend;
 use radar_ogm::geometry::SensorConfig;
 use radar_ogm::labels::{LabelParams, Labeler};
 use radar_ogm::{FirstReturn, FrameSource, LidarSweep, PointCloud, RdaCube, ValidMask};
+use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 use radar_ogm_sim::realism::first_return_from_truth;
 use radar_ogm_sim::scene::presets::Split;
 use radar_ogm_sim::scene::Preset;
-use radar_ogm::adc::AdcFrame;
-use radar_ogm::frontend::RadarFrontend;
-use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 use radar_ogm_sim::{RadarLevel, SimConfig, SimSource};
 
 /// Radar synthesis level on the command line.

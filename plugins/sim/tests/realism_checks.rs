@@ -21,8 +21,11 @@ use radar_ogm_sim::scene::{ObjectClass, Preset};
 /// the lag-1 power correlation of white noise after that axis of the chain.
 fn hann_lag1(m: usize, n: usize) -> f64 {
     let w: Vec<f64> = (0..m).map(|k| 0.5 * (1.0 - (std::f64::consts::TAU * k as f64 / (m - 1) as f64).cos())).collect();
-    let s: Complex64 =
-        w.iter().enumerate().map(|(k, x)| Complex64::from_polar(x * x, std::f64::consts::TAU * k as f64 / n as f64)).sum();
+    let s: Complex64 = w
+        .iter()
+        .enumerate()
+        .map(|(k, x)| Complex64::from_polar(x * x, std::f64::consts::TAU * k as f64 / n as f64))
+        .sum();
     let t: f64 = w.iter().map(|x| x * x).sum();
     (s.norm() / t).powi(2)
 }
@@ -35,7 +38,9 @@ fn hann_lag1(m: usize, n: usize) -> f64 {
 fn cube_noise_has_the_frontend_correlation() {
     // The TDMA-pick share is fitted on compact; radelft is printed (its frontend gives
     // 0.30 / 0.09 / 0.92) and only its azimuth value is asserted.
-    for (sensor, target) in [(SensorConfig::compact(), [0.69, 0.36, 0.99]), (SensorConfig::radelft(), [0.30, 0.09, 0.92])] {
+    for (sensor, target) in
+        [(SensorConfig::compact(), [0.69, 0.36, 0.99]), (SensorConfig::radelft(), [0.30, 0.09, 0.92])]
+    {
         let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
         let mut cube = RdaCube::zeros(model.geometry());
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -48,10 +53,19 @@ fn cube_noise_has_the_frontend_correlation() {
             }
         }
         let hann_az = hann_lag1(model.ula_channels().len(), sensor.azimuth_fft_size);
-        println!("{}: noise lag-1 power correlation {got:.3?} (target {target:?}; Hann azimuth {hann_az:.3})", sensor.name);
+        println!(
+            "{}: noise lag-1 power correlation {got:.3?} (target {target:?}; Hann azimuth {hann_az:.3})",
+            sensor.name
+        );
         let axes = if sensor.name == "compact" { 0..3 } else { 2..3 };
         for ax in axes {
-            assert!((got[ax] - target[ax]).abs() < 0.05, "{} axis {ax}: {:.3} vs {:.2}", sensor.name, got[ax], target[ax]);
+            assert!(
+                (got[ax] - target[ax]).abs() < 0.05,
+                "{} axis {ax}: {:.3} vs {:.2}",
+                sensor.name,
+                got[ax],
+                target[ax]
+            );
         }
         assert!((got[2] - hann_az).abs() < 0.02);
         // The mean magnitude is still the white model's Rayleigh mean.
@@ -79,7 +93,11 @@ fn channel_errors_raise_the_azimuth_floor() {
         (0..n)
             .map(|k| {
                 let z: Complex64 = (0..m)
-                    .map(|p| gain(ula[p]) * w[p] * Complex64::from_polar(1.0, -std::f64::consts::TAU * (k * p) as f64 / n as f64))
+                    .map(|p| {
+                        gain(ula[p])
+                            * w[p]
+                            * Complex64::from_polar(1.0, -std::f64::consts::TAU * (k * p) as f64 / n as f64)
+                    })
                     .sum();
                 z.norm_sqr()
             })
@@ -99,7 +117,10 @@ fn channel_errors_raise_the_azimuth_floor() {
 fn leakage_sits_at_zero_doppler_in_the_first_rows() {
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
         let c = sensor_checks(&sensor, &RadarModelParams::default()).unwrap();
-        println!("{}: leakage {:.1} dB above noise at {:?}", sensor.name, c.leakage_peak_db_above_noise, c.leakage_peak_bin);
+        println!(
+            "{}: leakage {:.1} dB above noise at {:?}",
+            sensor.name, c.leakage_peak_db_above_noise, c.leakage_peak_bin
+        );
         // Within a row of either end of the range axis: the complex-baseband range FFT is
         // cyclic, so the DC's sidelobes also wrap into the last rows (RaDelft keeps FFT bins
         // 10..509 of 512: bin 509 is 3 bins from DC, bin 10 ten).
@@ -107,7 +128,12 @@ fn leakage_sits_at_zero_doppler_in_the_first_rows() {
         let rows = sensor.geometry().unwrap().range_bins();
         assert!(r.min(rows - 1 - r) <= 1, "{}: leakage peak at row {r} of {rows}", sensor.name);
         assert_eq!(c.leakage_peak_bin[1], c.zero_doppler_bin, "{}: leakage not at zero Doppler", sensor.name);
-        assert!(c.leakage_peak_db_above_noise > 6.0, "{}: leakage only {:.1} dB", sensor.name, c.leakage_peak_db_above_noise);
+        assert!(
+            c.leakage_peak_db_above_noise > 6.0,
+            "{}: leakage only {:.1} dB",
+            sensor.name,
+            c.leakage_peak_db_above_noise
+        );
         // An ideal sensor has none.
         let ideal = sensor_checks(&sensor, &RadarModelParams::default().ideal()).unwrap();
         assert!(ideal.leakage_peak_db_above_noise < -100.0, "{}: ideal sensor shows leakage", sensor.name);
@@ -144,7 +170,11 @@ fn layouts_differ_between_seeds_and_along_a_scene() {
     assert!(hi - lo > 3.0, "kerb offsets {lo:.2}…{hi:.2} m: no width variation");
     // The open road gains far structure: hedges, tree lines or farm buildings.
     let open = generate(Preset::OpenRoad, 4, &SceneParams { route_length_m: 800.0, ..SceneParams::default() }).unwrap();
-    let far = open.objects.iter().filter(|o| matches!(o.class, ObjectClass::Hedge | ObjectClass::TreeTrunk | ObjectClass::Building)).count();
+    let far = open
+        .objects
+        .iter()
+        .filter(|o| matches!(o.class, ObjectClass::Hedge | ObjectClass::TreeTrunk | ObjectClass::Building))
+        .count();
     assert!(far >= 5, "open road has only {far} far-structure objects over 800 m");
 }
 

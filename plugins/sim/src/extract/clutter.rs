@@ -110,8 +110,14 @@ impl Extractor {
         let reach = p.max_range_m;
         let cos_fov = p.fov_half_deg.to_radians().cos();
         let fwd = world_from_radar.rotation * Vector3::x();
-        let (c0x, c1x) = (((radar_pos.x - reach) / STRONG_CELL_M).floor() as i64, ((radar_pos.x + reach) / STRONG_CELL_M).ceil() as i64);
-        let (c0y, c1y) = (((radar_pos.y - reach) / STRONG_CELL_M).floor() as i64, ((radar_pos.y + reach) / STRONG_CELL_M).ceil() as i64);
+        let (c0x, c1x) = (
+            ((radar_pos.x - reach) / STRONG_CELL_M).floor() as i64,
+            ((radar_pos.x + reach) / STRONG_CELL_M).ceil() as i64,
+        );
+        let (c0y, c1y) = (
+            ((radar_pos.y - reach) / STRONG_CELL_M).floor() as i64,
+            ((radar_pos.y + reach) / STRONG_CELL_M).ceil() as i64,
+        );
         for cx in c0x..c1x {
             for cy in c0y..c1y {
                 let key = hash3(self.seed ^ 0x3A9B, cx as u64, cy as u64);

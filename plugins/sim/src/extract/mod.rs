@@ -42,9 +42,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::ego::EgoState;
 use crate::error::SimError;
+use crate::lidar::{hash3, unit};
 use crate::raycast::Caster;
 use crate::scatterer::{Scatterer, ScattererKind};
-use crate::lidar::{hash3, unit};
 use crate::scene::{ObjectClass, Ray, Scene, Snapshot};
 use multipath::Reflective;
 use templates::{Limb, TKind, Template, CYCLIST_RCS, PEDESTRIAN_RCS};
@@ -218,13 +218,7 @@ impl Extractor {
             }
             let pos_r = radar_from_world * Point3::from(pos_w);
             let vel_r = radar_from_world.rotation * (vel_w - radar_vel);
-            out.push(Scatterer {
-                position: pos_r.coords,
-                velocity: vel_r,
-                rcs_m2: rcs,
-                phase_rad: phase,
-                kind,
-            });
+            out.push(Scatterer { position: pos_r.coords, velocity: vel_r, rcs_m2: rcs, phase_rad: phase, kind });
         };
         for (oi, obj) in scene.objects.iter().enumerate() {
             let st = snapshot.states[oi];
@@ -391,16 +385,7 @@ impl Extractor {
             );
         }
         if p.ghosts {
-            self.ghosts(
-                &caster,
-                &radar_pos,
-                &radar_from_world,
-                &radar_vel,
-                &sources,
-                out,
-                &mut scratch,
-                &mut stats,
-            );
+            self.ghosts(&caster, &radar_pos, &radar_from_world, &radar_vel, &sources, out, &mut scratch, &mut stats);
         }
         self.scratch = scratch;
         stats
@@ -436,7 +421,12 @@ fn centre_weight(normal: &[f64; 3], view: &Vector3<f64>) -> f64 {
 }
 /// Two-way power transmission from `from` to `to`: `None` if an opaque primitive or the
 /// terrain lies in between, else the vegetation loss (≤ 1).
-pub(super) fn transmission(caster: &Caster<'_>, from: &Point3<f64>, to: &Vector3<f64>, scratch: &mut Vec<u64>) -> Option<f64> {
+pub(super) fn transmission(
+    caster: &Caster<'_>,
+    from: &Point3<f64>,
+    to: &Vector3<f64>,
+    scratch: &mut Vec<u64>,
+) -> Option<f64> {
     let d = to - from.coords;
     let dist = d.norm();
     if dist < 1e-6 {

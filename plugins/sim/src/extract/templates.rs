@@ -76,14 +76,8 @@ pub(super) fn object_templates(o: &Object, params: &ExtractParams, rng: &mut Cha
         ObjectClass::Cyclist => {
             let m = ObjectClass::Cyclist.material();
             let c = ObjectClass::Cyclist;
-            for (pos, fraction) in [([0.0, 0.0, 0.7], 0.3), ([-0.15, 0.0, 1.35], 0.4), ([0.2, 0.0, 0.95], 0.1)]
-            {
-                t.push(Template {
-                    pos,
-                    kind: TKind::Body { fraction, limb: Limb::Torso },
-                    class: c,
-                    material: m,
-                });
+            for (pos, fraction) in [([0.0, 0.0, 0.7], 0.3), ([-0.15, 0.0, 1.35], 0.4), ([0.2, 0.0, 0.95], 0.1)] {
+                t.push(Template { pos, kind: TKind::Body { fraction, limb: Limb::Torso }, class: c, material: m });
             }
             for hub in [[0.55, 0.0, 0.35], [-0.55, 0.0, 0.35]] {
                 for k in 0..4 {
@@ -248,10 +242,13 @@ fn part_templates(
                     let mut a = -len + rng.gen_range(0.0..1.5);
                     while a < len {
                         let (px, py) = if nx != 0.0 { (lx, a) } else { (a, ly) };
-                        let z = z0 + rng.gen_range(0.3..(h.min(3.0)).max(0.31));
+                        let z = z0 + rng.gen_range(0.3..h.clamp(0.31, 3.0));
                         out.push(Template {
                             pos: [centre[0] + c * px - s * py, centre[1] + s * px + c * py, z],
-                            kind: TKind::Centre { normal: [c * nx - s * ny, s * nx + c * ny, 0.0], rcs: rcs_db(rng, 0.0, 10.0) },
+                            kind: TKind::Centre {
+                                normal: [c * nx - s * ny, s * nx + c * ny, 0.0],
+                                rcs: rcs_db(rng, 0.0, 10.0),
+                            },
                             class,
                             material: m,
                         });

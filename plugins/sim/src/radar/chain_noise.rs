@@ -156,7 +156,9 @@ impl ChainNoise {
             |scratch, (row, lines)| {
                 for (p, x) in lines.chunks_mut(nd_fft).enumerate() {
                     for (l, v) in x.iter_mut().enumerate() {
-                        *v = if l < nl { range_lines[(l * m + p) * nr_fft + r0 + row] * (wd[l] * scale) } else {
+                        *v = if l < nl {
+                            range_lines[(l * m + p) * nr_fft + r0 + row] * (wd[l] * scale)
+                        } else {
                             Complex32::default()
                         };
                     }
@@ -168,7 +170,13 @@ impl ChainNoise {
 
     /// The noise of one kept range row, (Doppler, azimuth) row-major, into `out`
     /// (`nd_out × na_out`); `line` and `scratch` are caller-owned buffers (resized here).
-    pub(crate) fn row_into(&self, row: usize, out: &mut [Complex32], line: &mut Vec<Complex32>, scratch: &mut Vec<Complex32>) {
+    pub(crate) fn row_into(
+        &self,
+        row: usize,
+        out: &mut [Complex32],
+        line: &mut Vec<Complex32>,
+        scratch: &mut Vec<Complex32>,
+    ) {
         let (m, nd_fft, na_fft, na_out) = (self.m, self.nd_fft, self.na_fft, self.na_out);
         line.resize(na_fft, Complex32::default());
         scratch.resize(self.fft_a.get_inplace_scratch_len(), Complex32::default());

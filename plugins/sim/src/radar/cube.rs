@@ -11,8 +11,8 @@ use radar_ogm::cube::RdaCube;
 
 use super::kernel::{cyclic_runs, AxisKernel};
 use super::model::RadarModel;
-use super::plan::Prepared;
 use super::noise::Xoshiro256pp;
+use super::plan::Prepared;
 use super::RadarError;
 use crate::scatterer::Scatterer;
 

@@ -9,10 +9,10 @@ use radar_ogm::geometry::{PolarGeometry, SensorConfig, SPEED_OF_LIGHT};
 
 use super::chain_noise::ChainNoise;
 
-use super::plan::CubePlan;
-use super::projection::Projection;
 use super::kernel::AxisKernel;
 use super::params::RadarModelParams;
+use super::plan::CubePlan;
+use super::projection::Projection;
 use super::RadarError;
 use crate::scatterer::Scatterer;
 
@@ -105,8 +105,7 @@ impl RadarModel {
             / sensor.doppler_fft_size as f64
             * a2.sqrt();
         let e = &params.errors;
-        let channel_gain =
-            channel_gains(channels, e.channel_amplitude_db_rms, e.channel_phase_deg_rms, e.seed);
+        let channel_gain = channel_gains(channels, e.channel_amplitude_db_rms, e.channel_phase_deg_rms, e.seed);
         let ula_gains: Vec<Complex64> = ula.iter().map(|&c| channel_gain[c]).collect();
         let plan = CubePlan::new(
             &geometry,

@@ -147,7 +147,7 @@ impl SensorErrors {
                 "channel errors beyond 45° / 6 dB rms are not a calibrated sensor",
             ));
         }
-        if self.leakage_rcs_m2 > 0.0 && !(self.leakage_range_m > 0.0) {
+        if self.leakage_rcs_m2 > 0.0 && self.leakage_range_m <= 0.0 {
             return Err(RadarError::param("errors.leakage_range_m", "must be > 0 when leakage_rcs_m2 > 0"));
         }
         Ok(())

@@ -93,7 +93,10 @@ impl CubePlan {
         }
         let m1 = ula_len as f64 - 1.0;
         let array_window = (0..ula_len)
-            .map(|p| ula_gains.get(p).copied().unwrap_or(Complex64::new(1.0, 0.0)) * (0.5 * (1.0 - (TAU * p as f64 / m1).cos())))
+            .map(|p| {
+                ula_gains.get(p).copied().unwrap_or(Complex64::new(1.0, 0.0))
+                    * (0.5 * (1.0 - (TAU * p as f64 / m1).cos()))
+            })
             .collect();
         CubePlan {
             projections: Vec::new(),

@@ -451,7 +451,12 @@ fn roadside_object(b: &mut Builder, rng: &mut ChaCha8Rng, p: [f64; 2], h: f64) {
             );
         }
         _ => {
-            b.add_static(ObjectClass::TreeTrunk, tree_parts(rng.gen_range(0.08..0.25), rng.gen_range(1.2..2.8)), p, 0.0);
+            b.add_static(
+                ObjectClass::TreeTrunk,
+                tree_parts(rng.gen_range(0.08..0.25), rng.gen_range(1.2..2.8)),
+                p,
+                0.0,
+            );
         }
     }
 }
@@ -672,7 +677,11 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     );
                     // Front hedges of houses (suburban).
                     if sp.hedge_prob > 0.0 && rng.gen_bool(sp.hedge_prob) {
-                        let (hp, hh) = along(&centre, mid, side * (edge_at(mid, side) + sp.hedge_offset.min(sp.sidewalk + sb + 0.5)));
+                        let (hp, hh) = along(
+                            &centre,
+                            mid,
+                            side * (edge_at(mid, side) + sp.hedge_offset.min(sp.sidewalk + sb + 0.5)),
+                        );
                         let hheight = rng.gen_range(1.0..1.9);
                         b.add_static(
                             ObjectClass::Hedge,
@@ -829,7 +838,10 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                 if s0 >= total {
                     break;
                 }
-                let n = (0.5 * rng.gen_range(sp.roadside_per_100m[0]..sp.roadside_per_100m[1].max(sp.roadside_per_100m[0] + 0.1)) * od)
+                let n = (0.5
+                    * rng
+                        .gen_range(sp.roadside_per_100m[0]..sp.roadside_per_100m[1].max(sp.roadside_per_100m[0] + 0.1))
+                    * od)
                     .round() as usize;
                 for _ in 0..n {
                     let s = s0 + rng.gen_range(0.0..SEGMENT_M);
@@ -857,7 +869,12 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     let mut s = a;
                     while s < (a + l).min(total) {
                         let (p, _) = along(&centre, s, side * (off + rng.gen_range(-0.8..0.8)));
-                        b.add_static(ObjectClass::TreeTrunk, tree_parts(rng.gen_range(0.12..0.35), rng.gen_range(1.8..3.5)), p, 0.0);
+                        b.add_static(
+                            ObjectClass::TreeTrunk,
+                            tree_parts(rng.gen_range(0.12..0.35), rng.gen_range(1.8..3.5)),
+                            p,
+                            0.0,
+                        );
                         s += rng.gen_range(5.0..11.0);
                     }
                 }
@@ -883,7 +900,8 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                     let mid = s0 + rng.gen_range(0.0..SEGMENT_M);
                     if mid < total {
                         let (p, h) = along(&centre, mid, side * off);
-                        let (l, d, height) = (rng.gen_range(8.0..25.0), rng.gen_range(6.0..15.0), rng.gen_range(3.5..8.0));
+                        let (l, d, height) =
+                            (rng.gen_range(8.0..25.0), rng.gen_range(6.0..15.0), rng.gen_range(3.5..8.0));
                         b.add_static(
                             ObjectClass::Building,
                             vec![block(ObjectClass::Building, 0.0, 0.0, -0.5, height, l, d)],
