@@ -331,7 +331,7 @@ impl OccupancyEstimator for Recording {
         let frame = (input.timestamp * 10.0).round() as usize;
         self.seen.push(frame);
         if self.fail_at.contains(&frame) {
-            return Err(Error::config("recording", format!("told to fail at frame {frame}")));
+            return Err(Error::plugin("recording", std::io::Error::other(format!("told to fail at frame {frame}"))));
         }
         *out = Estimate::empty(&self.geometry);
         Ok(())
