@@ -30,8 +30,19 @@
 //! * [`metrics`] (thesis §3.2.4): an [`Evaluator`] compares a prediction with the LiDAR-derived
 //!   target over the [`ValidMask`] only (IoU_free, IoU_unfree, mIoU, first-return MAE);
 //!   [`SequenceMetrics`] and [`MetricsReport`] give sequence means and a comparison table.
-//! * `testkit` (feature `testkit`): proptest strategies, fixtures and `check_estimator`, the
-//!   conformance suite every estimator plugin runs.
+//! * [`pipeline`]: the one frame path — [`Pipeline`](pipeline::Pipeline) drives a source through
+//!   an optional frontend, an estimator and the [`Evaluator`] frame by frame, with the labels of a
+//!   [`LabelSource`](pipeline::LabelSource) (LiDAR [`Labeler`](labels::Labeler) or a scene's
+//!   `first_return.npy`), reusing one buffer per stage, and reports per-frame metrics, time per
+//!   stage and every skipped frame with its typed [`SkipReason`](pipeline::SkipReason).
+//! * `testkit` (feature `testkit`): proptest strategies, fixtures, and the conformance suites
+//!   every plugin runs: `check_estimator` (including `estimate_into` = `estimate`),
+//!   `check_source` and `check_sources_agree` (including `next_frame_into` = `next_frame`).
+//!
+//! The two per-frame trait methods write into caller-owned buffers:
+//! [`OccupancyEstimator::estimate_into`] (into an [`Estimate`]) and
+//! [`FrameSource::next_frame_into`] (into a [`SensorFrame`]); `estimate` and `next_frame` are
+//! provided on top of them.
 //!
 //! ## Conventions
 //!
