@@ -22,7 +22,6 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use ndarray::{Array1, Array2, Array3};
-use ndarray_npy::{read_npy, write_npy};
 use serde::{Deserialize, Serialize};
 
 use crate::cube::RdaCube;
@@ -30,6 +29,7 @@ use crate::error::{Error, Result};
 use crate::first_return::FirstReturn;
 use crate::geometry::{PolarGeometry, SensorConfig};
 use crate::grid::ValidMask;
+use crate::npy::{self, Dtype};
 use crate::odometry::OdometryTrack;
 use crate::pointcloud::PointCloud;
 use crate::source::{FrameSource, LidarSweep, RadarData, SensorFrame};
@@ -118,92 +118,11 @@ fn npy_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Format { path: path.to_path_buf(), reason: e.to_string() }
 }
 
-/// Write an npy array (any element ndarray-npy supports).
-pub fn write_array<A, D>(path: &Path, array: &ndarray::ArrayBase<A, D>) -> Result<()>
-where
-    A: ndarray::Data,
-    A::Elem: ndarray_npy::WritableElement,
-    D: ndarray::Dimension,
-{
-    write_npy(path, array).map_err(|e| npy_err(path, e))
-}
-
-/// Read an npy array of a known element type and dimensionality.
-pub fn read_array<T: ndarray_npy::ReadableElement, D: ndarray::Dimension>(path: &Path) -> Result<ndarray::Array<T, D>> {
-    read_npy(path).map_err(|e| npy_err(path, e))
-}
-
 /// Fixed total size of the streamed `cubes.npy` header (magic + length + dict + padding).
 const CUBE_HEADER_LEN: usize = 128;
 
-fn cube_header(frames: usize, r: usize, d: usize, a: usize) -> Vec<u8> {
-    let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({frames}, {r}, {d}, {a}), }}");
-    let mut h = Vec::with_capacity(CUBE_HEADER_LEN);
-    h.extend_from_slice(b"\x93NUMPY\x01\x00");
-    let text_len = CUBE_HEADER_LEN - 10;
-    h.extend_from_slice(&(text_len as u16).to_le_bytes());
-    h.extend_from_slice(dict.as_bytes());
-    while h.len() < CUBE_HEADER_LEN - 1 {
-        h.push(b' ');
-    }
-    h.push(b'\n');
-    h
-}
-
-/// Parsed header of an npy file: element descriptor, order, shape and where data starts.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct NpyHeader {
-    /// numpy `descr` (e.g. `<f4`, `<c8`).
-    pub descr: String,
-    /// Whether the data are Fortran (column-major) ordered.
-    pub fortran_order: bool,
-    /// Array shape.
-    pub shape: Vec<usize>,
-    /// Byte offset of the first element.
-    pub data_offset: u64,
-}
-
-/// Read and parse the header of an npy file (versions 1–3).
-pub fn read_npy_header(path: &Path) -> Result<NpyHeader> {
-    let mut f = File::open(path).map_err(io_err(path))?;
-    let mut pre = [0u8; 10];
-    f.read_exact(&mut pre).map_err(|_| npy_err(path, "too short for an npy header"))?;
-    if &pre[..6] != b"\x93NUMPY" {
-        return Err(npy_err(path, "not an npy file (bad magic)"));
-    }
-    let (len, offset) = match pre[6] {
-        1 => (u16::from_le_bytes([pre[8], pre[9]]) as usize, 10u64),
-        2 | 3 => {
-            let mut ext = [0u8; 2];
-            f.read_exact(&mut ext).map_err(|_| npy_err(path, "truncated npy header"))?;
-            (u32::from_le_bytes([pre[8], pre[9], ext[0], ext[1]]) as usize, 12u64)
-        }
-        v => return Err(npy_err(path, format!("unsupported npy version {v}"))),
-    };
-    let mut text = vec![0u8; len];
-    f.read_exact(&mut text).map_err(|_| npy_err(path, "truncated npy header"))?;
-    let text = String::from_utf8_lossy(&text).to_string();
-    let field = |key: &str| -> Option<String> {
-        let start = text.find(&format!("'{key}'"))? + key.len() + 2;
-        let rest = text[start..].trim_start().strip_prefix(':')?.trim_start();
-        Some(rest.to_string())
-    };
-    let descr = field("descr")
-        .and_then(|s| s.strip_prefix('\'').and_then(|s| s.split('\'').next()).map(str::to_string))
-        .ok_or_else(|| npy_err(path, "npy header has no descr"))?;
-    let fortran_order = field("fortran_order")
-        .map(|s| s.starts_with("True"))
-        .ok_or_else(|| npy_err(path, "npy header has no fortran_order"))?;
-    let shape_text = field("shape")
-        .and_then(|s| s.strip_prefix('(').and_then(|s| s.split(')').next()).map(str::to_string))
-        .ok_or_else(|| npy_err(path, "npy header has no shape"))?;
-    let shape = shape_text
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| npy_err(path, format!("bad shape entry `{s}`"))))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(NpyHeader { descr, fortran_order, shape, data_offset: offset + len as u64 })
+fn cube_header(path: &Path, frames: usize, r: usize, d: usize, a: usize) -> Result<Vec<u8>> {
+    npy::header_bytes_fixed(Dtype::F32, &[frames, r, d, a], CUBE_HEADER_LEN, path)
 }
 
 /// Writes one scene folder frame by frame.
@@ -227,7 +146,7 @@ impl SceneWriter {
         let path = dir.join("cubes.npy");
         let mut cubes = BufWriter::new(File::create(&path).map_err(io_err(&path))?);
         let (r, d, a) = meta.geometry.cube_shape();
-        cubes.write_all(&cube_header(meta.frames, r, d, a)).map_err(io_err(&path))?;
+        cubes.write_all(&cube_header(&path, meta.frames, r, d, a)?).map_err(io_err(&path))?;
         Ok(SceneWriter {
             dir,
             meta,
@@ -310,7 +229,7 @@ impl SceneWriter {
         let n = sweep.cloud.len();
         let flat: Vec<f32> = sweep.cloud.points.iter().flatten().copied().collect();
         let arr = Array2::from_shape_vec((n, 4), flat).map_err(|e| npy_err(&dir, e))?;
-        write_array(&dir.join(format!("{index:06}.npy")), &arr)?;
+        npy::write(&dir.join(format!("{index:06}.npy")), &arr)?;
         self.lidar_times[index] = sweep.timestamp;
         self.wrote_lidar = true;
         Ok(())
@@ -326,15 +245,15 @@ impl SceneWriter {
             let (r, d, a) = self.meta.geometry.cube_shape();
             let f = self.cubes.get_mut();
             f.seek(SeekFrom::Start(0)).map_err(io_err(&path))?;
-            f.write_all(&cube_header(frames, r, d, a)).map_err(io_err(&path))?;
+            f.write_all(&cube_header(&path, frames, r, d, a)?).map_err(io_err(&path))?;
             self.meta.frames = frames;
         }
-        write_array(&self.dir.join("timestamps.npy"), &Array1::from(self.timestamps.clone()))?;
+        npy::write(&self.dir.join("timestamps.npy"), &Array1::from(self.timestamps.clone()))?;
         let flat: Vec<f64> = self.poses.iter().flatten().copied().collect();
         let poses = Array2::from_shape_vec((frames, 7), flat).map_err(|e| npy_err(&self.dir, e))?;
-        write_array(&self.dir.join("poses.npy"), &poses)?;
+        npy::write(&self.dir.join("poses.npy"), &poses)?;
         if self.wrote_lidar {
-            write_array(&self.dir.join("lidar_timestamps.npy"), &Array1::from(self.lidar_times.clone()))?;
+            npy::write(&self.dir.join("lidar_timestamps.npy"), &Array1::from(self.lidar_times.clone()))?;
         }
         write_meta(&self.dir, &self.meta)?;
         Ok(self.meta)
@@ -359,8 +278,8 @@ pub fn write_labels(dir: &Path, first_returns: &[FirstReturn], mask: &ValidMask)
         }
         arr.row_mut(t).assign(&Array1::from(fr.to_i16()));
     }
-    write_array(&dir.join("first_return.npy"), &arr)?;
-    write_array(&dir.join("valid_mask.npy"), &mask.to_u8())
+    npy::write(&dir.join("first_return.npy"), &arr)?;
+    npy::write(&dir.join("valid_mask.npy"), &mask.to_u8())
 }
 
 /// Reads a scene folder; also a [`FrameSource`] over its frames (cubes plus saved LiDAR).
@@ -384,24 +303,32 @@ impl SceneReader {
         let meta: SceneMeta = serde_json::from_str(&text)
             .map_err(|source| Error::Json { what: meta_path.display().to_string(), source })?;
         let cubes = dir.join("cubes.npy");
-        let header = read_npy_header(&cubes)?;
+        let header = npy::read_header(&cubes)?;
         let (r, d, a) = meta.geometry.cube_shape();
-        if header.descr != "<f4" || header.fortran_order || header.shape != vec![meta.frames, r, d, a] {
+        if header.dtype != Dtype::F32
+            || header.big_endian
+            || header.fortran_order
+            || header.shape != [meta.frames, r, d, a]
+        {
             return Err(npy_err(
                 &cubes,
                 format!(
-                    "expected C-order <f4 of shape ({}, {r}, {d}, {a}), found {} {:?} (fortran_order {})",
-                    meta.frames, header.descr, header.shape, header.fortran_order
+                    "expected little-endian C-order float32 (`<f4`) of shape ({}, {r}, {d}, {a}) (scene.json frames \
+                     and geometry), found `{}` {}{}",
+                    meta.frames,
+                    header.descr,
+                    header.shape_text(),
+                    if header.fortran_order { " in Fortran order" } else { "" }
                 ),
             ));
         }
         let ts_path = dir.join("timestamps.npy");
-        let timestamps: Array1<f64> = read_array(&ts_path)?;
+        let timestamps: Array1<f64> = npy::read(&ts_path)?;
         if timestamps.len() != meta.frames {
             return Err(npy_err(&ts_path, format!("{} timestamps for {} frames", timestamps.len(), meta.frames)));
         }
         let poses_path = dir.join("poses.npy");
-        let poses: Array2<f64> = read_array(&poses_path)?;
+        let poses: Array2<f64> = npy::read(&poses_path)?;
         if poses.dim() != (meta.frames, 7) {
             return Err(npy_err(&poses_path, format!("shape {:?}, expected ({}, 7)", poses.dim(), meta.frames)));
         }
@@ -414,7 +341,7 @@ impl SceneReader {
         let odometry = OdometryTrack::new(timestamps.clone(), poses)?;
         let lt_path = dir.join("lidar_timestamps.npy");
         let lidar_times =
-            if lt_path.exists() { Some(read_array::<f64, ndarray::Ix1>(&lt_path)?.to_vec()) } else { None };
+            if lt_path.exists() { Some(npy::read::<f64, ndarray::Ix1>(&lt_path)?.to_vec()) } else { None };
         Ok(SceneReader { dir, meta, timestamps, odometry, cube_offset: header.data_offset, lidar_times, cursor: 0 })
     }
 
@@ -455,7 +382,8 @@ impl SceneReader {
         f.seek(SeekFrom::Start(self.cube_offset + (t * n * 4) as u64)).map_err(io_err(&path))?;
         let mut bytes = vec![0u8; n * 4];
         f.read_exact(&mut bytes).map_err(|_| npy_err(&path, format!("truncated: frame {t} is incomplete")))?;
-        let data: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let mut data = vec![0f32; n];
+        npy::decode_slice(&path, &bytes, false, &mut data)?;
         let arr = Array3::from_shape_vec(shape, data).map_err(|e| npy_err(&path, e))?;
         RdaCube::from_array(arr, &self.meta.geometry).map_err(|e| npy_err(&path, format!("frame {t}: {e}")))
     }
@@ -466,7 +394,7 @@ impl SceneReader {
         if !path.exists() {
             return Ok(None);
         }
-        let arr: Array2<f32> = read_array(&path)?;
+        let arr: Array2<f32> = npy::read(&path)?;
         if arr.dim().1 != 4 && arr.dim().1 != 3 {
             return Err(npy_err(&path, format!("expected (N, 4) or (N, 3), found {:?}", arr.dim())));
         }
@@ -480,7 +408,7 @@ impl SceneReader {
     /// `first_return.npy` as per-frame first returns.
     pub fn first_returns(&self) -> Result<Vec<FirstReturn>> {
         let path = self.dir.join("first_return.npy");
-        let arr: Array2<i16> = read_array(&path)?;
+        let arr: Array2<i16> = npy::read(&path)?;
         let (r, a) = self.meta.geometry.grid_shape();
         if arr.dim() != (self.meta.frames, a) {
             return Err(npy_err(&path, format!("shape {:?}, expected ({}, {a})", arr.dim(), self.meta.frames)));
@@ -496,7 +424,7 @@ impl SceneReader {
     /// `valid_mask.npy`.
     pub fn valid_mask(&self) -> Result<ValidMask> {
         let path = self.dir.join("valid_mask.npy");
-        let arr: Array2<u8> = read_array(&path)?;
+        let arr: Array2<u8> = npy::read(&path)?;
         let m = ValidMask::from_u8(&arr).map_err(|e| npy_err(&path, e))?;
         m.check_dim(&path.display().to_string(), self.meta.geometry.grid_shape())?;
         Ok(m)
@@ -588,7 +516,7 @@ mod tests {
         assert_eq!(sweep.cloud.points[0], [1.0, 2.0, 3.0, 0.5]);
         assert!(r.next_frame().unwrap().is_none());
         assert!((r.poses()[1].rotation.angle() - 0.1).abs() < 1e-12);
-        let h = read_npy_header(&dir.join("cubes.npy")).unwrap();
+        let h = npy::read_header(&dir.join("cubes.npy")).unwrap();
         assert_eq!(h.shape, vec![2, 128, 32, 64]);
         std::fs::remove_dir_all(&dir).ok();
     }
@@ -596,6 +524,32 @@ mod tests {
     #[test]
     fn bad_folder_is_a_typed_error() {
         assert!(matches!(SceneReader::open("/nonexistent/scene"), Err(Error::Io { .. })));
+    }
+
+    #[test]
+    fn fortran_order_poses_and_truncated_cubes() {
+        let dir = tempfile::tempdir().unwrap();
+        let g = PolarGeometry::compact();
+        let mut w = SceneWriter::create(dir.path(), SceneMeta::new("s", g.clone(), 2)).unwrap();
+        let cube = RdaCube::zeros(&g);
+        for t in 0..2 {
+            let pose = Isometry3::translation(t as f64, 0.0, 0.0);
+            w.push_frame(&cube, t as f64 * 0.1, &pose).unwrap();
+        }
+        w.finish().unwrap();
+        // numpy's np.asfortranarray(poses) saved with np.save: must be read, not refused.
+        let poses_path = dir.path().join("poses.npy");
+        let poses: Array2<f64> = npy::read(&poses_path).unwrap();
+        let opts = npy::WriteOptions { fortran_order: true, big_endian: false };
+        npy::write_with(&poses_path, &poses, opts).unwrap();
+        let r = SceneReader::open(dir.path()).unwrap();
+        assert_eq!(r.poses()[1].translation.vector.x, 1.0);
+        // A truncated cubes.npy is refused at open, naming the file.
+        let cubes = dir.path().join("cubes.npy");
+        let bytes = std::fs::read(&cubes).unwrap();
+        std::fs::write(&cubes, &bytes[..bytes.len() - 4]).unwrap();
+        let e = SceneReader::open(dir.path()).err().unwrap().to_string();
+        assert!(e.contains("cubes.npy") && e.contains("truncated"), "{e}");
     }
 
     #[test]

@@ -57,6 +57,7 @@ pub mod grid;
 pub mod ground;
 pub mod labels;
 pub mod metrics;
+pub mod npy;
 pub mod odometry;
 pub mod patchwork;
 pub mod pointcloud;

@@ -287,9 +287,7 @@ fn dict_value<'a>(text: &'a str, key: &str) -> Option<&'a str> {
 /// file in errors. Does not look at the data.
 pub fn parse_header(path: &Path, reader: &mut impl Read) -> Result<NpyHeader> {
     let mut pre = [0u8; 8];
-    reader
-        .read_exact(&mut pre)
-        .map_err(|_| bad(path, "not an npy file: shorter than the 8-byte npy preamble"))?;
+    reader.read_exact(&mut pre).map_err(|_| bad(path, "not an npy file: shorter than the 8-byte npy preamble"))?;
     if &pre[..6] != b"\x93NUMPY" {
         return Err(bad(path, "not an npy file: it does not start with the npy magic `\\x93NUMPY`"));
     }
@@ -532,7 +530,7 @@ where
     let mut out = BufWriter::new(file);
     out.write_all(&header_bytes(T::DTYPE, array.shape(), options)).map_err(io_err(path))?;
     let mut buf = Vec::with_capacity(1 << 16);
-    let mut flush = |buf: &mut Vec<u8>, out: &mut BufWriter<File>| -> Result<()> {
+    let flush = |buf: &mut Vec<u8>, out: &mut BufWriter<File>| -> Result<()> {
         out.write_all(buf).map_err(io_err(path))?;
         buf.clear();
         Ok(())
@@ -638,22 +636,24 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("x.npy");
         macro_rules! rt {
-            ($v:expr) => {{
-                let a = Array1::from($v);
+            ($t:ty, $v:expr) => {{
+                let a: Array1<$t> = Array1::from_vec($v);
                 write(&p, &a).unwrap();
-                assert_eq!(read::<_, ndarray::Ix1>(&p).unwrap(), a);
+                let back = read::<$t, ndarray::Ix1>(&p).unwrap();
+                assert_eq!(back, a);
                 write_with(&p, &a, WriteOptions { fortran_order: true, big_endian: true }).unwrap();
-                assert_eq!(read::<_, ndarray::Ix1>(&p).unwrap(), a);
+                let back = read::<$t, ndarray::Ix1>(&p).unwrap();
+                assert_eq!(back, a);
             }};
         }
-        rt!(vec![true, false, true]);
-        rt!(vec![0u8, 255]);
-        rt!(vec![-3i16, i16::MAX]);
-        rt!(vec![-3i32, i32::MIN]);
-        rt!(vec![-3i64, i64::MAX]);
-        rt!(vec![1.5f64, -0.0]);
-        rt!(vec![Complex32::new(1.0, -2.0)]);
-        rt!(vec![Complex64::new(1.0, -2.0)]);
+        rt!(bool, vec![true, false, true]);
+        rt!(u8, vec![0u8, 255]);
+        rt!(i16, vec![-3i16, i16::MAX]);
+        rt!(i32, vec![-3i32, i32::MIN]);
+        rt!(i64, vec![-3i64, i64::MAX]);
+        rt!(f64, vec![1.5f64, -0.0]);
+        rt!(Complex32, vec![Complex32::new(1.0, -2.0)]);
+        rt!(Complex64, vec![Complex64::new(1.0, -2.0)]);
     }
 
     #[test]

@@ -348,7 +348,7 @@ fn wrong_field_counts_in_files_are_typed_errors() {
     std::fs::write(&p, [0u8; 12 * 5]).unwrap(); // 3 floats per point: not KITTI
     assert!(matches!(radar_ogm::labels::io::read_lidar_scan(&p), Err(Error::Format { .. })));
     let q = dir.path().join("scan.npy");
-    ndarray_npy::write_npy(&q, &Array2::<f32>::zeros((4, 2))).unwrap();
+    radar_ogm::npy::write(&q, &Array2::<f32>::zeros((4, 2))).unwrap();
     assert!(matches!(radar_ogm::labels::io::read_lidar_scan(&q), Err(Error::Format { .. })));
 }
 

@@ -54,7 +54,7 @@ fn agreement(a: &[bool], b: &[bool]) -> f64 {
 }
 
 fn read_mask(path: &Path) -> Vec<bool> {
-    let arr: ndarray::Array1<bool> = ndarray_npy::read_npy(path).unwrap();
+    let arr: ndarray::Array1<bool> = radar_ogm::npy::read(path).unwrap();
     arr.to_vec()
 }
 

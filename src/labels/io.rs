@@ -6,6 +6,7 @@ use std::path::Path;
 use ndarray::{Array1, ArrayD};
 
 use crate::error::{Error, Result};
+use crate::npy;
 
 /// A LiDAR scan read from a file (LiDAR frame, m).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -59,10 +60,14 @@ pub fn read_kitti_bin(path: &Path) -> Result<LidarScan> {
 
 /// Read an `.npy` scan: float32, shape (N, 3) or (N, 4).
 pub fn read_npy_scan(path: &Path) -> Result<LidarScan> {
-    let arr: ArrayD<f32> = ndarray_npy::read_npy(path).map_err(|e| match e {
-        ndarray_npy::ReadNpyError::Io(source) => Error::Io { path: path.to_path_buf(), source },
-        other => format_err(path, format!("expected a float32 (<f4) array of shape (N, 3) or (N, 4): {other}")),
-    })?;
+    let header = npy::read_header(path)?;
+    if header.dtype != npy::Dtype::F32 {
+        return Err(format_err(
+            path,
+            format!("element type is {}, expected float32 (`<f4`) of shape (N, 3) or (N, 4)", header.dtype),
+        ));
+    }
+    let arr: ArrayD<f32> = npy::read(path)?;
     let shape = arr.shape().to_vec();
     if shape.len() != 2 || !(shape[1] == 3 || shape[1] == 4) {
         return Err(format_err(path, format!("expected shape (N, 3) or (N, 4), found {shape:?}")));
@@ -75,10 +80,7 @@ pub fn read_npy_scan(path: &Path) -> Result<LidarScan> {
 
 /// Write a per-point bool mask (N,) as `.npy`.
 pub fn write_mask_npy(path: &Path, mask: &[bool]) -> Result<()> {
-    ndarray_npy::write_npy(path, &Array1::from(mask.to_vec())).map_err(|e| match e {
-        ndarray_npy::WriteNpyError::Io(source) => Error::Io { path: path.to_path_buf(), source },
-        other => format_err(path, other.to_string()),
-    })
+    npy::write(path, &Array1::from(mask.to_vec()))
 }
 
 #[cfg(test)]
@@ -105,17 +107,17 @@ mod tests {
     fn npy_shapes_and_dtypes() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.npy");
-        ndarray_npy::write_npy(&p, &ndarray::arr2(&[[1.0f32, 2.0, 3.0]])).unwrap();
+        npy::write(&p, &ndarray::arr2(&[[1.0f32, 2.0, 3.0]])).unwrap();
         let s = read_lidar_scan(&p).unwrap();
         assert!(!s.has_intensity);
         assert_eq!(s.points, vec![[1.0, 2.0, 3.0, 0.0]]);
-        ndarray_npy::write_npy(&p, &ndarray::arr2(&[[1.0f64, 2.0, 3.0]])).unwrap();
+        npy::write(&p, &ndarray::arr2(&[[1.0f64, 2.0, 3.0]])).unwrap();
         assert!(read_lidar_scan(&p).unwrap_err().to_string().contains("float32"));
-        ndarray_npy::write_npy(&p, &ndarray::arr2(&[[1.0f32, 2.0, 3.0, 4.0, 5.0]])).unwrap();
+        npy::write(&p, &ndarray::arr2(&[[1.0f32, 2.0, 3.0, 4.0, 5.0]])).unwrap();
         assert!(read_lidar_scan(&p).unwrap_err().to_string().contains("(N, 3) or (N, 4)"));
         let m = dir.path().join("m.npy");
         write_mask_npy(&m, &[true, false]).unwrap();
-        let back: Array1<bool> = ndarray_npy::read_npy(&m).unwrap();
+        let back: Array1<bool> = npy::read(&m).unwrap();
         assert_eq!(back.to_vec(), vec![true, false]);
     }
 }

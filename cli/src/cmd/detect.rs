@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use ndarray::{Array2, Array3};
-use ndarray_npy::{read_npy, write_npy};
+use radar_ogm::npy::{read as read_npy, write as write_npy};
 use radar_ogm_cfar::{DopplerIntegration, EdgeMode, OsCfar1dParams, OsCfar2d, OsCfar2dParams, TwoStageDetector};
 
 /// Edge handling of a detector window.
@@ -129,8 +129,7 @@ fn median_ms(mut times: Vec<f64>) -> f64 {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let repeat = args.repeat.max(1);
     if let Some(path) = &args.power_map {
-        let map: Array2<f32> =
-            read_npy(path).with_context(|| format!("reading (R, A) f32 power map {}", path.display()))?;
+        let map: Array2<f32> = read_npy(path).context("reading the (R, A) f32 power map")?;
         let mut det = OsCfar2d::new(args.cfar2d()).context("2-D OS-CFAR parameters")?;
         let mut mask = Array2::from_elem(map.dim(), false);
         let mut times = Vec::with_capacity(repeat);
@@ -151,8 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.out.display()
         );
     } else if let Some(path) = &args.cube {
-        let cube: Array3<f32> =
-            read_npy(path).with_context(|| format!("reading (R, D, A) f32 cube {}", path.display()))?;
+        let cube: Array3<f32> = read_npy(path).context("reading the (R, D, A) f32 cube")?;
         let integration = match args.integration {
             Integration::PowerSum => DopplerIntegration::PowerSum,
             Integration::SquaredMagnitudeSum => DopplerIntegration::SquaredMagnitudeSum,

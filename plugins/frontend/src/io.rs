@@ -15,9 +15,10 @@
 use std::io::Write;
 use std::path::Path;
 
-use ndarray::{Array2, Array3, ShapeBuilder};
-use num_complex::Complex32;
+use ndarray::{Array2, Array3, Ix3};
+use num_complex::{Complex32, Complex64};
 
+use radar_ogm::npy::{self, Dtype};
 use radar_ogm::{AdcFrame, RdaCube, SensorConfig};
 
 use crate::error::FrontendError;
@@ -39,67 +40,44 @@ pub fn read_adc(path: &Path, sensor: &SensorConfig) -> Result<AdcFrame, Frontend
     }
 }
 
-/// Read a complex64 `.npy` ADC frame of shape (samples, loops, channels) for `sensor`.
+/// Read a complex64 `.npy` ADC frame of shape (samples, loops, channels) for `sensor`
+/// (complex128 is accepted and rounded; C or Fortran order; either byte order).
 pub fn read_adc_npy(path: &Path, sensor: &SensorConfig) -> Result<AdcFrame, FrontendError> {
-    let header = radar_ogm::dataset::read_npy_header(path).map_err(|e| match e {
+    let file = std::fs::File::open(path).map_err(io_err(path))?;
+    let file_len = file.metadata().map_err(io_err(path))?.len();
+    let header = npy::parse_header(path, &mut std::io::BufReader::new(file)).map_err(|e| match e {
         radar_ogm::Error::Format { path, reason } => FrontendError::BadHeader { path, reason },
-        radar_ogm::Error::Io { path, source } => FrontendError::Io { path, source },
-        other => FrontendError::Core(other),
+        other => FrontendError::from(other),
     })?;
-    let elem = match header.descr.as_str() {
-        "<c8" => 8usize,
-        "<c16" => 16usize,
-        other => {
-            return Err(FrontendError::WrongDtype {
-                path: path.to_path_buf(),
-                expected: "complex64 `<c8` (or complex128 `<c16`)".into(),
-                found: other.into(),
-            })
-        }
-    };
+    if !matches!(header.dtype, Dtype::Complex64 | Dtype::Complex128) {
+        return Err(FrontendError::WrongDtype {
+            path: path.to_path_buf(),
+            expected: "complex64 `<c8` (or complex128 `<c16`)".into(),
+            found: header.descr.clone(),
+        });
+    }
     let (n, l, v) = expected_shape(sensor);
     if header.shape != [n, l, v] {
         return Err(FrontendError::WrongShape {
             path: path.to_path_buf(),
             expected: format!("({n}, {l}, {v}) (samples, loops, channels) for sensor `{}`", sensor.name),
-            found: format!("{:?}", header.shape),
+            found: header.shape_text(),
         });
     }
-    let bytes = std::fs::read(path).map_err(io_err(path))?;
-    let data = &bytes[(header.data_offset as usize).min(bytes.len())..];
-    let expected_bytes = (n * l * v * elem) as u64;
-    if data.len() as u64 != expected_bytes {
+    let found_bytes = file_len.saturating_sub(header.data_offset);
+    if found_bytes != header.data_bytes() {
         return Err(FrontendError::WrongLength {
             path: path.to_path_buf(),
             what: format!("{n}×{l}×{v} {} elements after the header", header.descr),
-            expected_bytes,
-            found_bytes: data.len() as u64,
+            expected_bytes: header.data_bytes(),
+            found_bytes,
         });
     }
-    let values: Vec<Complex32> = if elem == 8 {
-        data.chunks_exact(8)
-            .map(|c| {
-                Complex32::new(
-                    f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
-                    f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
-                )
-            })
-            .collect()
+    let array: Array3<Complex32> = if header.dtype == Dtype::Complex64 {
+        npy::read(path)?
     } else {
-        data.chunks_exact(16)
-            .map(|c| {
-                let re = f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
-                let im = f64::from_le_bytes([c[8], c[9], c[10], c[11], c[12], c[13], c[14], c[15]]);
-                Complex32::new(re as f32, im as f32)
-            })
-            .collect()
+        npy::read::<Complex64, Ix3>(path)?.mapv(|c| Complex32::new(c.re as f32, c.im as f32))
     };
-    let array = if header.fortran_order {
-        Array3::from_shape_vec((n, l, v).f(), values).map(|a| a.as_standard_layout().to_owned())
-    } else {
-        Array3::from_shape_vec((n, l, v), values)
-    }
-    .map_err(|e| FrontendError::BadHeader { path: path.to_path_buf(), reason: e.to_string() })?;
     finish_frame(path, array)
 }
 
@@ -138,33 +116,10 @@ fn finish_frame(path: &Path, array: Array3<Complex32>) -> Result<AdcFrame, Front
     Ok(AdcFrame { data: array })
 }
 
-fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
-    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
-    let shape_text = if dims.len() == 1 { format!("({},)", dims[0]) } else { format!("({})", dims.join(", ")) };
-    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
-    // magic (6) + version (2) + length (2) + dict + '\n', padded to a multiple of 64.
-    while (10 + dict.len() + 1) % 64 != 0 {
-        dict.push(' ');
-    }
-    dict.push('\n');
-    let mut h = Vec::with_capacity(10 + dict.len());
-    h.extend_from_slice(b"\x93NUMPY\x01\x00");
-    h.extend_from_slice(&(dict.len() as u16).to_le_bytes());
-    h.extend_from_slice(dict.as_bytes());
-    h
-}
-
 /// Write an ADC frame as complex64 `.npy` (samples, loops, channels), the format
 /// [`read_adc_npy`] reads.
 pub fn write_adc_npy(path: &Path, adc: &AdcFrame) -> Result<(), FrontendError> {
-    let (n, l, v) = adc.dim();
-    let mut bytes = npy_header("<c8", &[n, l, v]);
-    bytes.reserve(n * l * v * 8);
-    for x in adc.data.iter() {
-        bytes.extend_from_slice(&x.re.to_le_bytes());
-        bytes.extend_from_slice(&x.im.to_le_bytes());
-    }
-    std::fs::write(path, bytes).map_err(io_err(path))
+    Ok(npy::write(path, &adc.data)?)
 }
 
 /// Write an ADC frame in the raw layout [`read_adc_raw`] reads.
@@ -179,10 +134,10 @@ pub fn write_adc_raw(path: &Path, adc: &AdcFrame) -> Result<(), FrontendError> {
 
 /// Write a cube as `.npy` f32 (R, D, A).
 pub fn write_cube_npy(path: &Path, cube: &RdaCube) -> Result<(), FrontendError> {
-    Ok(radar_ogm::dataset::write_array(path, &cube.view())?)
+    Ok(npy::write(path, &cube.view())?)
 }
 
 /// Write a Doppler fold as `.npy` int16 (R, D).
 pub fn write_fold_npy(path: &Path, fold: &Array2<i16>) -> Result<(), FrontendError> {
-    Ok(radar_ogm::dataset::write_array(path, fold)?)
+    Ok(npy::write(path, fold)?)
 }

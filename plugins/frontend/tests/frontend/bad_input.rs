@@ -94,7 +94,7 @@ fn bad_files_name_the_file_and_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     // wrong dtype
     let p = dir.path().join("f32.npy");
-    radar_ogm::dataset::write_array(&p, &Array3::<f32>::zeros((128, 32, 12))).unwrap();
+    radar_ogm::npy::write(&p, &Array3::<f32>::zeros((128, 32, 12))).unwrap();
     let e = io::read_adc(&p, &s).unwrap_err();
     assert!(matches!(e, FrontendError::WrongDtype { .. }), "{e}");
     assert!(e.to_string().contains("f32.npy") && e.to_string().contains("<f4"), "{e}");
