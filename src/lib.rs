@@ -69,6 +69,7 @@ pub mod grid_renderer;
 pub mod ground;
 pub mod labels;
 pub mod metrics;
+pub mod npy;
 pub mod odometry;
 pub mod patchwork;
 pub mod pipeline;

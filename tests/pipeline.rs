@@ -503,7 +503,7 @@ fn scene_reader_conforms_and_a_corrupt_frame_is_skipped() {
 
     // Overwrite one value of frame 2 in cubes.npy with NaN: the reader reports that frame, moves
     // on, and the pipeline counts it and evaluates the others against the scene's labels.
-    let header = radar_ogm::dataset::read_npy_header(&dir.path().join("cubes.npy")).unwrap();
+    let header = radar_ogm::npy::read_header(&dir.path().join("cubes.npy")).unwrap();
     let (r, d, a) = g.cube_shape();
     let offset = header.data_offset as usize + (2 * r * d * a + 17) * 4;
     let path = dir.path().join("cubes.npy");
