@@ -30,8 +30,19 @@
 //! * [`metrics`] (thesis §3.2.4): an [`Evaluator`] compares a prediction with the LiDAR-derived
 //!   target over the [`ValidMask`] only (IoU_free, IoU_unfree, mIoU, first-return MAE);
 //!   [`SequenceMetrics`] and [`MetricsReport`] give sequence means and a comparison table.
-//! * `testkit` (feature `testkit`): proptest strategies, fixtures and `check_estimator`, the
-//!   conformance suite every estimator plugin runs.
+//! * [`pipeline`]: the one frame path — [`Pipeline`](pipeline::Pipeline) drives a source through
+//!   an optional frontend, an estimator and the [`Evaluator`] frame by frame, with the labels of a
+//!   [`LabelSource`](pipeline::LabelSource) (LiDAR [`Labeler`](labels::Labeler) or a scene's
+//!   `first_return.npy`), reusing one buffer per stage, and reports per-frame metrics, time per
+//!   stage and every skipped frame with its typed [`SkipReason`](pipeline::SkipReason).
+//! * `testkit` (feature `testkit`): proptest strategies, fixtures, and the conformance suites
+//!   every plugin runs: `check_estimator` (including `estimate_into` = `estimate`),
+//!   `check_source` and `check_sources_agree` (including `next_frame_into` = `next_frame`).
+//!
+//! The two per-frame trait methods write into caller-owned buffers:
+//! [`OccupancyEstimator::estimate_into`] (into an [`Estimate`]) and
+//! [`FrameSource::next_frame_into`] (into a [`SensorFrame`]); `estimate` and `next_frame` are
+//! provided on top of them.
 //!
 //! ## Conventions
 //!
@@ -44,6 +55,7 @@
 
 pub mod accumulate;
 pub mod adc;
+pub mod check;
 pub mod convert;
 pub mod cube;
 pub mod dataset;
@@ -53,14 +65,16 @@ pub mod first_return;
 pub mod frontend;
 pub mod geometry;
 pub mod grid;
+pub mod grid_renderer;
 pub mod ground;
 pub mod labels;
 pub mod metrics;
+pub mod npy;
 pub mod odometry;
 pub mod patchwork;
+pub mod pipeline;
 pub mod pointcloud;
 pub mod render;
-pub mod renderer;
 pub mod source;
 #[cfg(feature = "testkit")]
 pub mod testkit;
@@ -74,12 +88,12 @@ pub use first_return::{FirstReturn, FirstReturnDistribution};
 pub use frontend::RadarFrontend;
 pub use geometry::{PolarGeometry, SensorConfig};
 pub use grid::{CellState, SoftGrid, ThreeStateGrid, ValidMask};
+pub use grid_renderer::GridRenderer;
 pub use ground::{GroundLabels, GroundSegmenter};
 pub use metrics::{Evaluator, FrameMetrics, MethodSummary, MetricsReport, SequenceMetrics};
 pub use odometry::OdometryTrack;
 pub use pointcloud::PointCloud;
 pub use render::{BevRenderer, BevSpec, PolarRenderer, RosExporter};
-pub use renderer::GridRenderer;
 pub use source::{FrameSource, LidarSweep, RadarData, SensorFrame};
 
 /// The names most programs need.

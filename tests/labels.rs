@@ -348,7 +348,7 @@ fn wrong_field_counts_in_files_are_typed_errors() {
     std::fs::write(&p, [0u8; 12 * 5]).unwrap(); // 3 floats per point: not KITTI
     assert!(matches!(radar_ogm::labels::io::read_lidar_scan(&p), Err(Error::Format { .. })));
     let q = dir.path().join("scan.npy");
-    ndarray_npy::write_npy(&q, &Array2::<f32>::zeros((4, 2))).unwrap();
+    radar_ogm::npy::write(&q, &Array2::<f32>::zeros((4, 2))).unwrap();
     assert!(matches!(radar_ogm::labels::io::read_lidar_scan(&q), Err(Error::Format { .. })));
 }
 
@@ -366,16 +366,17 @@ impl FrameSource for MockSource {
     fn geometry(&self) -> &PolarGeometry {
         &self.geometry
     }
-    fn next_frame(&mut self) -> Result<Option<SensorFrame>> {
-        let Some(cloud) = self.frames.get(self.next).cloned() else { return Ok(None) };
+    fn next_frame_into(&mut self, frame: &mut SensorFrame) -> Result<bool> {
+        let Some(cloud) = self.frames.get(self.next).cloned() else { return Ok(false) };
         let index = self.next;
         self.next += 1;
-        Ok(Some(SensorFrame {
+        *frame = SensorFrame {
             index,
             timestamp: index as f64 * 0.1,
             radar: RadarData::Cube(RdaCube::zeros(&self.geometry)),
             lidar: cloud.map(|cloud| LidarSweep { timestamp: index as f64 * 0.1, cloud }),
-        }))
+        };
+        Ok(true)
     }
     fn odometry(&self) -> &OdometryTrack {
         &self.odometry

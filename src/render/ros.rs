@@ -17,9 +17,9 @@ use crate::error::Result;
 use crate::first_return::FirstReturn;
 use crate::geometry::PolarGeometry;
 use crate::grid::{CellState, ThreeStateGrid};
+use crate::grid_renderer::GridRenderer;
 use crate::render::bev::{BevGrid, BevRenderer, BevSpec};
 use crate::render::polar::hard_state;
-use crate::renderer::GridRenderer;
 
 /// ROS value of an unknown cell.
 pub const ROS_UNKNOWN: i8 = -1;
@@ -116,7 +116,7 @@ impl RosExporter {
     pub fn new(geometry: &PolarGeometry, spec: BevSpec, frame_id: impl Into<String>) -> Result<Self> {
         let frame_id = frame_id.into();
         if frame_id.is_empty() {
-            return Err(crate::Error::config("ros.frame_id", "must not be empty"));
+            return Err(crate::Error::params("ros.frame_id", "must not be empty"));
         }
         Ok(RosExporter { bev: BevRenderer::new(geometry, spec)?, frame_id })
     }

@@ -2,6 +2,7 @@
 
 pub mod baselines;
 pub mod detect;
+pub mod evaluate;
 pub mod frontend;
 pub mod ground;
 pub mod label;
