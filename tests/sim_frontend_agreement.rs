@@ -74,7 +74,16 @@ struct Outcome {
 }
 
 fn compare(sensor: SensorConfig, frontend_params: FrontendParams, az_tolerance: usize) -> Outcome {
-    let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().noise_free()).unwrap();
+    compare_with(sensor, RadarModelParams::default().ideal(), frontend_params, az_tolerance)
+}
+
+fn compare_with(
+    sensor: SensorConfig,
+    model_params: RadarModelParams,
+    frontend_params: FrontendParams,
+    az_tolerance: usize,
+) -> Outcome {
+    let mut model = RadarModel::new(sensor.clone(), model_params.noise_free()).unwrap();
     let mut frontend = CascadeFrontend::new(sensor.clone(), frontend_params).unwrap();
     let g = model.geometry().clone();
     let (_, nd, na) = g.cube_shape();
@@ -166,6 +175,18 @@ fn cube_level_matches_adc_through_frontend_compact() {
     }
 }
 
+/// The default sensor errors (per-channel gains, leakage, DC) enter both levels identically on
+/// compact (array-domain azimuth): the same tolerances hold with them.
+#[test]
+fn cube_level_matches_adc_through_frontend_compact_with_sensor_errors() {
+    let params = FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() };
+    let o = compare_with(SensorConfig::compact(), RadarModelParams::default(), params, 0);
+    println!(
+        "compact with channel errors, leakage and DC: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB",
+        o.worst_peak_db, o.worst_lobe_db
+    );
+}
+
 fn radelft_case(label: &str, params: FrontendParams) {
     let o = compare(SensorConfig::radelft(), params, 0);
     println!(
@@ -197,5 +218,38 @@ fn adc_noise_through_frontend_has_the_cube_noise_floor() {
         let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
         println!("{}: frontend noise mean {mean:.4}, model floor {:.4}", sensor.name, model.noise_floor());
         assert!((mean / model.noise_floor() - 1.0).abs() < 0.02, "{}: {mean} vs {}", sensor.name, model.noise_floor());
+    }
+}
+
+/// Lag-1 power correlation of noise between neighbouring (range, Doppler, azimuth) bins: ADC
+/// noise through the frontend against the cube-level noise model, both sensors.
+#[test]
+fn noise_correlation_matches_the_frontend() {
+    use radar_ogm_sim::realism::lag1_power_correlation;
+    for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
+        // Noise only: no leakage or DC cells to dominate the power correlation.
+        let mut model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
+        let mut frontend = CascadeFrontend::new(sensor.clone(), FrontendParams::default()).unwrap();
+        let mut adc = AdcFrame::zeros(&sensor);
+        model.synthesize_adc(&[], &mut ChaCha8Rng::seed_from_u64(5), &mut adc).unwrap();
+        let mut chain = RdaCube::zeros(frontend.geometry());
+        frontend.process(&adc, &mut chain).unwrap();
+        let mut cube = RdaCube::zeros(model.geometry());
+        model.synthesize_cube(&[], &mut ChaCha8Rng::seed_from_u64(6), &mut cube).unwrap();
+        let f = [0, 1, 2].map(|ax| lag1_power_correlation(&chain, ax));
+        let c = [0, 1, 2].map(|ax| lag1_power_correlation(&cube, ax));
+        println!("{}: frontend {f:.3?}, cube model {c:.3?}", sensor.name);
+        // The TDMA-pick share of the cube model is fitted on compact; on radelft only the
+        // azimuth (window) correlation is asserted, range and Doppler are printed.
+        let axes = if sensor.name == "compact" { 0..3 } else { 2..3 };
+        for ax in axes {
+            assert!(
+                (f[ax] - c[ax]).abs() < 0.05,
+                "{} axis {ax}: frontend {:.3} vs cube {:.3}",
+                sensor.name,
+                f[ax],
+                c[ax]
+            );
+        }
     }
 }
