@@ -40,7 +40,7 @@ fn median_ms(iters: usize, mut f: impl FnMut() -> AnyResult<()>) -> AnyResult<f6
 }
 
 fn npy(path: &Path) -> AnyResult<ArrayD<f32>> {
-    Ok(ndarray_npy::read_npy(path).map_err(|e| format!("{}: {e}", path.display()))?)
+    Ok(radar_ogm::npy::read::<f32, ndarray::IxDyn>(path)?)
 }
 
 fn cube_from_parity(dir: &Path, stem: &str, g: &PolarGeometry) -> AnyResult<RdaCube> {

@@ -86,7 +86,7 @@ pub fn geometry(dir: &Path) -> PolarGeometry {
 }
 
 pub fn npy(path: &Path) -> ArrayD<f32> {
-    ndarray_npy::read_npy(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    radar_ogm::npy::read::<f32, ndarray::IxDyn>(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// A (D, R, A) network-layout array → an (R, D, A) cube.
