@@ -96,26 +96,24 @@ fn time(dir: &Path, threads: usize, iters: usize) -> AnyResult<()> {
             let x = x.as_slice().ok_or("parity input not contiguous")?;
             line("model", path, threads, median_ms(iters, || m.run(x).map(|_| ()).map_err(Into::into))?);
         }
-        let params = TemporalParams {
-            encoder: enc.clone(),
-            fusion_head: head.clone(),
-            session: session.clone(),
-            max_gap_s: 1e9,
-            ..Default::default()
-        };
-        let mut est = TemporalEstimator::new(&params, &g)?;
         let cube = cube_from_parity(dir, "temporal_encoder", &g)?;
-        let mut out = Estimate::empty(&g);
-        let mut t = 0.0;
-        line(
-            "estimator-streaming",
-            &head,
-            threads,
-            median_ms(iters, || {
+        for (what, spinning) in [("estimator-streaming", false), ("estimator-streaming-spinning", true)] {
+            let params = TemporalParams {
+                encoder: enc.clone(),
+                fusion_head: head.clone(),
+                session: SessionParams { intra_spinning: spinning, ..session.clone() },
+                max_gap_s: 1e9,
+                ..Default::default()
+            };
+            let mut est = TemporalEstimator::new(&params, &g)?;
+            let mut out = Estimate::empty(&g);
+            let mut t = 0.0;
+            let ms = median_ms(iters, || {
                 t += 0.1;
                 Ok(est.estimate_into(&EstimatorInput::new(&cube, t), &mut out)?)
-            })?,
-        );
+            })?;
+            line(what, &head, threads, ms);
+        }
     }
     Ok(())
 }

@@ -107,10 +107,11 @@ def main() -> None:
             est[(r["what"], name)] = r["ms"]
             print(f"{r['what']:<22} {name:<28} {'':>9} {'':>9} {r['ms']:9.3f}   (cube → grid, {1e3 / r['ms']:.1f} frames/s)")
     single = est.get(("estimator", "first_return.onnx"))
-    stream = est.get(("estimator-streaming", "temporal_fusion_head.onnx"))
-    if single and stream:
-        print(f"temporal streaming per frame / first-return per frame: {stream / single:.3f} "
-              f"(no-cache would run the encoder 3×)")
+    for key in ("estimator-streaming", "estimator-streaming-spinning"):
+        stream = est.get((key, "temporal_fusion_head.onnx"))
+        if single and stream:
+            print(f"{key} per frame / first-return estimator per frame: {stream / single:.3f} "
+                  f"(no-cache would run the encoder 3×)")
 
 
 if __name__ == "__main__":

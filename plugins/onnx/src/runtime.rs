@@ -272,6 +272,11 @@ pub struct SessionParams {
     pub optimization: OptimizationLevel,
     /// Execution providers in order of preference (default: CPU only).
     pub execution_providers: Vec<ExecutionProvider>,
+    /// Let idle intra-op threads spin before blocking (ONNX Runtime's default, `true`). Turn it
+    /// off when several sessions run back to back on few cores (the temporal estimator's
+    /// encoder and head): a finished session's spinning threads otherwise steal the next
+    /// one's cores.
+    pub intra_spinning: bool,
 }
 
 impl Default for SessionParams {
@@ -280,6 +285,7 @@ impl Default for SessionParams {
             intra_threads: 0,
             optimization: OptimizationLevel::All,
             execution_providers: vec![ExecutionProvider::Cpu],
+            intra_spinning: true,
         }
     }
 }
@@ -335,6 +341,11 @@ impl SessionParams {
                 builder = builder
                     .with_intra_threads(self.intra_threads)
                     .map_err(|e| fail("set intra-op threads for", e.to_string()))?;
+            }
+            if !self.intra_spinning {
+                builder = builder
+                    .with_intra_op_spinning(false)
+                    .map_err(|e| fail("disable intra-op spinning for", e.to_string()))?;
             }
             builder = builder
                 .with_execution_providers(self.dispatch())

@@ -40,7 +40,8 @@ pub struct TemporalParams {
     pub encoder: PathBuf,
     /// The fusion-head graph (kind `temporal_fusion_head`).
     pub fusion_head: PathBuf,
-    /// Session options (both graphs).
+    /// Session options (both graphs). Default: ONNX Runtime's, except `intra_spinning: false`
+    /// (the two sessions alternate; spinning threads of one would slow the other).
     pub session: SessionParams,
     /// A time step larger than this (s) clears the feature cache (> 0; default 0.5 s).
     pub max_gap_s: f64,
@@ -53,7 +54,7 @@ impl Default for TemporalParams {
         TemporalParams {
             encoder: PathBuf::from("models/temporal_encoder.onnx"),
             fusion_head: PathBuf::from("models/temporal_fusion_head.onnx"),
-            session: SessionParams::default(),
+            session: SessionParams { intra_spinning: false, ..SessionParams::default() },
             max_gap_s: 0.5,
             no_hit: NoHit::Free,
         }
