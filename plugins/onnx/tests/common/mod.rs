@@ -44,7 +44,19 @@ fn python() -> Option<PathBuf> {
 fn export() -> Result<PathBuf, String> {
     let python = python().ok_or("no Python")?;
     let root = workspace();
-    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("onnx-test-models-{}", std::process::id()));
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    // Earlier runs' exports (one directory per process, ~0.5 MB) older than an hour go.
+    if let Ok(entries) = std::fs::read_dir(&tmp) {
+        for e in entries.flatten() {
+            let old = e.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
+            if e.file_name().to_string_lossy().starts_with("onnx-test-models-")
+                && old.is_some_and(|age| age.as_secs() > 3600)
+            {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+    }
+    let out = tmp.join(format!("onnx-test-models-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let status = Command::new(&python)
         .arg(root.join("training/export_test_models.py"))
