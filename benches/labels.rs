@@ -5,6 +5,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use radar_ogm::labels::{LabelParams, Labeler};
 use radar_ogm::{PointCloud, PolarGeometry};
+use radar_ogm_patchwork::Patchwork;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -62,7 +63,8 @@ fn sweep_128() -> PointCloud {
 fn bench(c: &mut Criterion) {
     let cloud = sweep_128();
     let geometry = PolarGeometry::radelft();
-    let mut labeler = Labeler::new(LabelParams::default(), geometry).unwrap_or_else(|e| panic!("{e}"));
+    let mut labeler = Labeler::new(LabelParams::default(), geometry, Box::new(Patchwork::with_defaults()))
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut group = c.benchmark_group("labels");
     group.bench_function(format!("sweep_128beam_{}k_points", cloud.len() / 1000), |b| {
         b.iter(|| labeler.label_sweep(&cloud).unwrap_or_else(|e| panic!("{e}")).first_return)

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use radar_ogm::labels::io::read_lidar_scan;
-use radar_ogm::patchwork::Patchwork;
+use radar_ogm_patchwork::Patchwork;
 
 fn kitti() -> Vec<(String, Vec<[f32; 4]>)> {
     let dir = std::env::var("RADAR_OGM_KITTI_DIR").map(PathBuf::from).ok().or_else(|| {

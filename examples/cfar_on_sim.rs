@@ -18,6 +18,7 @@ use radar_ogm::labels::{LabelParams, Labeler};
 use radar_ogm::metrics::{Evaluator, MetricsReport, SequenceMetrics};
 use radar_ogm::{EstimatorInput, FrameSource, OccupancyEstimator, RadarData};
 use radar_ogm_cfar::{CfarIsm, CfarIsmParams, NoHitRendering};
+use radar_ogm_patchwork::Patchwork;
 use radar_ogm_sim::scene::Preset;
 use radar_ogm_sim::{SimConfig, SimSource};
 
@@ -26,7 +27,7 @@ fn run(geometry: &str, frames: usize) -> Result<(), Box<dyn std::error::Error>> 
         SimConfig { geometry: geometry.into(), preset: Preset::JunctionTraffic, frames, ..SimConfig::default() };
     let mut source = SimSource::new(config)?;
     let g = source.geometry().clone();
-    let mut labeler = Labeler::new(LabelParams::default(), g.clone())?;
+    let mut labeler = Labeler::new(LabelParams::default(), g.clone(), Box::new(Patchwork::with_defaults()))?;
     labeler.set_radar_from_lidar(source.radar_extrinsic().inverse() * source.lidar_extrinsic());
     let evaluator = Evaluator::for_geometry(&g)?;
     let variants = [

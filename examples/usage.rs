@@ -8,6 +8,7 @@ use radar_ogm::labels::{LabelParams, Labeler};
 use radar_ogm::metrics::MetricsReport;
 use radar_ogm::pipeline::Pipeline;
 use radar_ogm::prelude::*;
+use radar_ogm_patchwork::Patchwork;
 use radar_ogm_sim::{SimConfig, SimSource};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -16,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut registry = EstimatorRegistry::new();
     radar_ogm_cfar::register(&mut registry);
     let mut estimator = registry.build_from_json(r#"{"kind": "cfar-ism"}"#, &geometry)?;
-    let mut labeler = Labeler::new(LabelParams::default(), geometry.clone())?; // LiDAR supervision
+    let mut labeler = Labeler::new(LabelParams::default(), geometry.clone(), Box::new(Patchwork::with_defaults()))?; // LiDAR supervision
     labeler.set_radar_from_lidar(source.radar_extrinsic().inverse() * source.lidar_extrinsic());
     // source → (frontend, for ADC frames) → estimator → metrics; every skipped frame is counted.
     let report = Pipeline::new(&mut *estimator, &mut labeler).run(&mut source)?;

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Per-point agreement of our Patchwork++ port with pypatchworkpp 1.4.1 on the KITTI scans.
+"""Per-point agreement of our Patchwork++ port (crate radar-ogm-patchwork) with pypatchworkpp 1.4.1 on the KITTI scans.
 
 Needs: Python 3 with numpy and pypatchworkpp==1.4.1 (`pip install numpy pypatchworkpp==1.4.1`),
 the six KITTI scans (`../shared/data/kitti/` beside the repository, or --data), and the

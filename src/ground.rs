@@ -1,5 +1,7 @@
 //! [`GroundSegmenter`]: LiDAR point cloud → ground and non-ground sets.
 
+use serde::{Deserialize, Serialize};
+
 use crate::error::Result;
 use crate::pointcloud::PointCloud;
 
@@ -30,4 +32,19 @@ pub trait GroundSegmenter: Send {
     fn segment(&mut self, cloud: &PointCloud) -> Result<GroundLabels>;
     /// Forget adaptive state.
     fn reset(&mut self);
+}
+
+/// Whether a stateful segmenter's adaptive state carries over between the sweeps of a
+/// sequence. The [`Labeler`](crate::labels::Labeler) honours it by calling
+/// [`GroundSegmenter::reset`] before every sweep in [`PerSweep`](Self::PerSweep) mode; a
+/// segmenter may also take it at construction (the Patchwork++ plugin does).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SegmenterMode {
+    /// Every sweep is segmented by a segmenter in its initial state (`reset()` before each).
+    #[default]
+    PerSweep,
+    /// Adaptive state (e.g. Patchwork++'s A-GLE thresholds and sensor-height estimate) persists
+    /// across sweeps of a sequence.
+    Sequential,
 }

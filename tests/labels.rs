@@ -15,6 +15,7 @@ use radar_ogm::{
     CellState, Error, FrameSource, LidarSweep, OdometryTrack, PointCloud, PolarGeometry, RadarData, RdaCube, Result,
     SensorFrame, ValidMask,
 };
+use radar_ogm_patchwork::Patchwork;
 
 fn plane_points(a: f64, b: f64, c: f64, n: usize) -> Vec<[f32; 3]> {
     let mut v = Vec::new();
@@ -299,7 +300,7 @@ fn road_and_wall() -> (PointCloud, f64) {
 #[test]
 fn labeler_finds_the_wall_and_leaves_the_rest_no_hit() {
     let g = PolarGeometry::radelft();
-    let mut lab = Labeler::new(LabelParams::default(), g.clone()).unwrap();
+    let mut lab = Labeler::new(LabelParams::default(), g.clone(), Box::new(Patchwork::with_defaults())).unwrap();
     let (cloud, wall) = road_and_wall();
     let out = lab.label_sweep(&cloud).unwrap();
     let fr = &out.first_return;
@@ -322,7 +323,7 @@ fn labeler_finds_the_wall_and_leaves_the_rest_no_hit() {
 #[test]
 fn bad_sweeps_give_documented_results_or_typed_errors() {
     let g = PolarGeometry::radelft();
-    let mut lab = Labeler::new(LabelParams::default(), g.clone()).unwrap();
+    let mut lab = Labeler::new(LabelParams::default(), g.clone(), Box::new(Patchwork::with_defaults())).unwrap();
     // Empty: all no-hit, constant plane.
     let out = lab.label_sweep(&PointCloud::default()).unwrap();
     assert!((0..g.azimuth_bins()).all(|a| out.first_return.is_no_hit(a)));
@@ -404,7 +405,8 @@ fn mock(frames: Vec<Option<PointCloud>>) -> MockSource {
 fn label_source_labels_every_frame_and_keeps_the_fallback() {
     let (cloud, _) = road_and_wall();
     let mut src = mock(vec![Some(cloud.clone()), Some(PointCloud::default()), Some(cloud)]);
-    let mut lab = Labeler::new(LabelParams::default(), PolarGeometry::compact()).unwrap();
+    let mut lab =
+        Labeler::new(LabelParams::default(), PolarGeometry::compact(), Box::new(Patchwork::with_defaults())).unwrap();
     let mut calls = 0;
     let frs = lab
         .label_source_with_progress(&mut src, |done, total| {
@@ -424,7 +426,8 @@ fn label_source_labels_every_frame_and_keeps_the_fallback() {
     let err = lab.label_source(&mut src).unwrap_err();
     assert!(err.to_string().contains("frame 0"), "{err}");
     // Geometry mismatch is refused.
-    let mut rd = Labeler::new(LabelParams::default(), PolarGeometry::radelft()).unwrap();
+    let mut rd =
+        Labeler::new(LabelParams::default(), PolarGeometry::radelft(), Box::new(Patchwork::with_defaults())).unwrap();
     assert!(matches!(rd.label_source(&mut mock(vec![])), Err(Error::GeometryMismatch { .. })));
 }
 
@@ -432,7 +435,7 @@ fn label_source_labels_every_frame_and_keeps_the_fallback() {
 fn extrinsic_from_source_moves_the_wall() {
     let (cloud, _) = road_and_wall();
     let params = LabelParams { extrinsic_from_source: true, ..Default::default() };
-    let mut lab = Labeler::new(params, PolarGeometry::compact()).unwrap();
+    let mut lab = Labeler::new(params, PolarGeometry::compact(), Box::new(Patchwork::with_defaults())).unwrap();
     let fr = lab.label_source(&mut mock(vec![Some(cloud)])).unwrap().remove(0);
     // The wall is at LiDAR azimuth +7°; with radar ← LiDAR = Rz(+7°) it appears at +14°.
     let g = PolarGeometry::compact();
@@ -463,7 +466,7 @@ fn scene_folder_round_trip_through_scene_reader() {
     w.finish().unwrap();
     let mut reader = SceneReader::open(&dir).unwrap();
     let params = LabelParams { extrinsic_from_source: true, ..Default::default() };
-    let mut lab = Labeler::new(params, g.clone()).unwrap();
+    let mut lab = Labeler::new(params, g.clone(), Box::new(Patchwork::with_defaults())).unwrap();
     let frs = lab.label_source(&mut reader).unwrap();
     write_labels(&dir, &frs, &lab.valid_mask()).unwrap();
     let back = SceneReader::open(&dir).unwrap();

@@ -56,6 +56,7 @@ use std::collections::BTreeMap;
 
 use radar_ogm::labels::{spatial, EgoBox, FieldOfView, LabelParams, Labeler};
 use radar_ogm::{FrameSource, PointCloud, PolarGeometry, ValidMask};
+use radar_ogm_patchwork::Patchwork;
 use radar_ogm_sim::lidar::{HitKind, PointTruth};
 use radar_ogm_sim::realism::{first_return_from_truth_where, LABEL_HEIGHT_M};
 use radar_ogm_sim::scene::presets::Preset;
@@ -88,17 +89,21 @@ impl Setup {
         let sim = SimSource::new(config).unwrap_or_else(|e| panic!("{preset:?}: {e}"));
         let g = sim.geometry().clone();
         let radar_from_lidar = sim.radar_extrinsic().inverse() * sim.lidar_extrinsic();
-        let mut params = LabelParams::default();
-        params.patchwork.sensor_height = lidar_height;
-        // The simulated radar sits on the front bumper: the body is behind it (radar x < 0), not
-        // in RaDelft's x < 1 m box, which would drop real obstacles right in front of the bumper.
-        params.ego_box = EgoBox { min_m: [-6.0, -1.1, -3.0], max_m: [0.05, 1.1, 3.0] };
+        let mut params = LabelParams {
+            // The label parameters' JSON form, mapped onto the plugin as the CLI does.
+            patchwork: serde_json::json!({ "sensor_height": lidar_height }),
+            // The simulated radar sits on the front bumper: the body is behind it (radar x < 0),
+            // not in RaDelft's x < 1 m box, which would drop real obstacles right in front of it.
+            ego_box: EgoBox { min_m: [-6.0, -1.1, -3.0], max_m: [0.05, 1.1, 3.0] },
+            ..Default::default()
+        };
         if std::env::var("RADAR_OGM_SIM_SEQUENTIAL").is_ok() {
-            params.patchwork_mode = radar_ogm::patchwork::PatchworkMode::Sequential;
+            params.patchwork_mode = radar_ogm_patchwork::PatchworkMode::Sequential;
         }
         let fov = FieldOfView::new(&g, &params.fov);
         let ego_box = params.ego_box.clone();
-        let mut labeler = Labeler::new(params, g.clone()).unwrap();
+        let segmenter = Patchwork::from_label_params(&params).unwrap();
+        let mut labeler = Labeler::new(params, g.clone(), Box::new(segmenter)).unwrap();
         labeler.set_radar_from_lidar(radar_from_lidar);
         Setup { sim, geometry: g, radar_from_lidar, fov, ego_box, labeler }
     }

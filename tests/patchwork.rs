@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use radar_ogm::labels::io::read_lidar_scan;
-use radar_ogm::patchwork::{Patchwork, PatchworkMode, PatchworkParams};
 use radar_ogm::{GroundSegmenter, PointCloud};
+use radar_ogm_patchwork::{Patchwork, PatchworkMode, PatchworkParams};
 
 const MIN_AGREEMENT: f64 = 0.995;
 

@@ -28,6 +28,7 @@ use radar_ogm::{
 };
 use radar_ogm_cfar::{CfarIsm, CfarIsmParams};
 use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
+use radar_ogm_patchwork::Patchwork;
 use radar_ogm_sim::{RadarLevel, SimConfig, SimSource};
 
 fn sim(frames: usize, level: RadarLevel) -> SimSource {
@@ -35,7 +36,8 @@ fn sim(frames: usize, level: RadarLevel) -> SimSource {
 }
 
 fn lidar_labeler(source: &dyn FrameSource) -> Labeler {
-    let mut labeler = Labeler::new(LabelParams::default(), source.geometry().clone()).unwrap();
+    let mut labeler =
+        Labeler::new(LabelParams::default(), source.geometry().clone(), Box::new(Patchwork::with_defaults())).unwrap();
     labeler.set_radar_from_lidar(source.radar_extrinsic().inverse() * source.lidar_extrinsic());
     labeler
 }

@@ -234,6 +234,7 @@ fn nonzero_row_skipping_is_exact() {
 fn warped_lidar_labels_align_on_the_simulator() {
     use radar_ogm::labels::{LabelParams, Labeler};
     use radar_ogm::{FirstReturn, FrameSource};
+    use radar_ogm_patchwork::Patchwork;
     use radar_ogm_sim::scene::Preset;
     use radar_ogm_sim::{SimConfig, SimSource};
 
@@ -242,7 +243,7 @@ fn warped_lidar_labels_align_on_the_simulator() {
     let mut source = SimSource::new(config).unwrap();
     let g = source.geometry().clone();
     let (r, a) = g.grid_shape();
-    let mut labeler = Labeler::new(LabelParams::default(), g.clone()).unwrap();
+    let mut labeler = Labeler::new(LabelParams::default(), g.clone(), Box::new(Patchwork::with_defaults())).unwrap();
     labeler.set_radar_from_lidar(source.radar_extrinsic().inverse() * source.lidar_extrinsic());
     let extrinsic = source.radar_extrinsic();
     let warper = PolarWarper::new(&g);

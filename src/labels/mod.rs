@@ -1,7 +1,7 @@
 //! LiDAR supervision: the radar-aligned first-return target (thesis §3.1.2).
 //!
 //! ```text
-//! LiDAR sweep ─► Patchwork++ (LiDAR frame) ─► ground / non-ground
+//! LiDAR sweep ─► GroundSegmenter, e.g. Patchwork++ (LiDAR frame) ─► ground / non-ground
 //!   ─► radar frame (extrinsic, default Rz(−7°)) ─► FoV crop, ego box (both sets)
 //!   ─► local ground plane z = ax+by+c from the ground set (refinement, acceptance, fallback)
 //!   ─► non-ground with 0.1 m ≤ h ≤ 2.5 m above it ─► nearest (range, azimuth) bin
@@ -9,8 +9,9 @@
 //! ```
 //!
 //! Every stage is a public function ([`spatial`], [`ground_plane`], [`project`]); a
-//! [`Labeler`] runs them frame by frame, keeping the ground-plane fallback state and
-//! (optionally) a sequential segmenter, and exposes the intermediate products of the last
+//! [`Labeler`] runs them frame by frame around any [`GroundSegmenter`] (the Patchwork++ port
+//! is the plugin `radar-ogm-patchwork`), keeping the ground-plane fallback state and
+//! (optionally, [`SegmenterMode::Sequential`]) the segmenter's state across sweeps, and exposes the intermediate products of the last
 //! frame ([`LabelProducts`]). The validity mask is the geometry's
 //! ([`ValidMask::from_geometry`]): padding is outside the (R, A) grid, excluded sectors are
 //! masked.
@@ -32,8 +33,7 @@ use crate::error::{Error, Result};
 use crate::first_return::FirstReturn;
 use crate::geometry::PolarGeometry;
 use crate::grid::ValidMask;
-use crate::ground::GroundSegmenter;
-use crate::patchwork::Patchwork;
+use crate::ground::{GroundSegmenter, SegmenterMode};
 use crate::pointcloud::PointCloud;
 use crate::source::FrameSource;
 
@@ -78,20 +78,12 @@ pub struct Labeler {
 }
 
 impl Labeler {
-    /// Build a labeller with the Patchwork++ port (per sweep or sequential, from
-    /// `params.patchwork_mode`). Parameters are validated here.
-    pub fn new(params: LabelParams, geometry: PolarGeometry) -> Result<Self> {
-        params.validate()?;
-        let segmenter = Box::new(Patchwork::new(params.patchwork.clone(), params.patchwork_mode)?);
-        Self::with_segmenter(params, geometry, segmenter)
-    }
-
-    /// Build a labeller around any ground segmenter.
-    pub fn with_segmenter(
-        params: LabelParams,
-        geometry: PolarGeometry,
-        segmenter: Box<dyn GroundSegmenter>,
-    ) -> Result<Self> {
+    /// Build a labeller around any ground segmenter (e.g.
+    /// `radar_ogm_patchwork::Patchwork::from_label_params(&params)?`). The label parameters
+    /// are validated here; the segmenter validated its own at construction. In
+    /// [`SegmenterMode::PerSweep`] (`params.patchwork_mode`) the segmenter is reset before
+    /// every sweep.
+    pub fn new(params: LabelParams, geometry: PolarGeometry, segmenter: Box<dyn GroundSegmenter>) -> Result<Self> {
         params.validate()?;
         let fov = FieldOfView::new(&geometry, &params.fov);
         let radar_from_lidar = params.extrinsic.isometry();
@@ -159,6 +151,9 @@ impl Labeler {
     /// Label one sweep (LiDAR frame). An empty sweep gives an all-no-hit target (documented:
     /// no evidence means no obstacle) with the fallback plane.
     pub fn label_sweep(&mut self, cloud: &PointCloud) -> Result<FrameLabel> {
+        if self.params.patchwork_mode == SegmenterMode::PerSweep {
+            self.segmenter.reset();
+        }
         let labels = self.segmenter.segment(cloud)?;
         if labels.is_ground.len() != cloud.len() {
             return Err(Error::shape("ground labels", cloud.len(), labels.is_ground.len()));

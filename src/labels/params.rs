@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::check;
 use crate::error::{Error, Result};
-use crate::patchwork::{PatchworkMode, PatchworkParams};
+use crate::ground::SegmenterMode;
 
 /// A rigid transform radar ← LiDAR as yaw/pitch/roll (degrees, applied as Rz·Ry·Rx) and a
 /// translation (m, radar frame). p_radar = R·p_lidar + t.
@@ -131,10 +131,14 @@ impl Default for HeightBand {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LabelParams {
-    /// Ground segmentation (in the LiDAR frame).
-    pub patchwork: PatchworkParams,
-    /// Fresh segmenter per sweep, or adaptive state kept across the sequence.
-    pub patchwork_mode: PatchworkMode,
+    /// Parameters of the ground segmenter (LiDAR frame), kept as opaque JSON: the core does
+    /// not know the segmenter. Whoever builds the segmenter reads it — the CLI maps it onto the
+    /// Patchwork++ plugin's `PatchworkParams` (`radar_ogm_patchwork::Patchwork::from_label_params`);
+    /// any subset of those fields, `{}` = the defaults. Must be a JSON object or `null`.
+    pub patchwork: serde_json::Value,
+    /// Fresh segmenter state per sweep (the [`Labeler`](super::Labeler) resets the segmenter
+    /// before each), or adaptive state kept across the sequence.
+    pub patchwork_mode: SegmenterMode,
     /// Radar ← LiDAR extrinsic. Default RaDelft's Rz(−7°).
     pub extrinsic: ExtrinsicParams,
     /// In [`Labeler::label_source`](super::Labeler::label_source), take the extrinsic from
@@ -153,8 +157,8 @@ pub struct LabelParams {
 impl Default for LabelParams {
     fn default() -> Self {
         LabelParams {
-            patchwork: PatchworkParams::default(),
-            patchwork_mode: PatchworkMode::PerSweep,
+            patchwork: serde_json::Value::Object(serde_json::Map::new()),
+            patchwork_mode: SegmenterMode::PerSweep,
             extrinsic: ExtrinsicParams::default(),
             extrinsic_from_source: false,
             fov: FovParams::default(),
@@ -168,7 +172,12 @@ impl Default for LabelParams {
 impl LabelParams {
     /// Check every field; the error names the first offending one.
     pub fn validate(&self) -> Result<()> {
-        self.patchwork.validate()?;
+        if !(self.patchwork.is_object() || self.patchwork.is_null()) {
+            return Err(Error::params(
+                "labels.patchwork",
+                format!("must be a JSON object of segmenter parameters, got `{}`", self.patchwork),
+            ));
+        }
         let e = &self.extrinsic;
         for (n, v) in [("yaw_deg", e.yaw_deg), ("pitch_deg", e.pitch_deg), ("roll_deg", e.roll_deg)] {
             check::finite(&format!("labels.extrinsic.{n}"), v)?;
@@ -232,5 +241,13 @@ mod tests {
             ..Default::default()
         };
         assert!(bad.validate().unwrap_err().to_string().contains("min_inliers"));
+        // The segmenter section is opaque to the core but must be an object.
+        let p: LabelParams = serde_json::from_str(r#"{"patchwork": {"sensor_height": 1.85}}"#).unwrap();
+        p.validate().unwrap();
+        assert_eq!(p.patchwork["sensor_height"], 1.85);
+        let bad = LabelParams { patchwork: serde_json::json!(1.85), ..Default::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("labels.patchwork"));
+        let p: LabelParams = serde_json::from_str(r#"{"patchwork_mode": "sequential"}"#).unwrap();
+        assert_eq!(p.patchwork_mode, SegmenterMode::Sequential);
     }
 }

@@ -72,7 +72,7 @@ fn estimator_config(args: &Args) -> anyhow::Result<EstimatorConfig> {
 }
 
 fn lidar_labels(reader: &SceneReader) -> anyhow::Result<Labeler> {
-    let mut labeler = Labeler::new(LabelParams::default(), reader.meta().geometry.clone())?;
+    let mut labeler = super::label::patchwork_labeler(LabelParams::default(), reader.meta().geometry.clone())?;
     labeler.set_radar_from_lidar(reader.radar_extrinsic_pose()?.inverse() * reader.lidar_extrinsic_pose()?);
     Ok(labeler)
 }

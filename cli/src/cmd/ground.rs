@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use radar_ogm::labels::io::{read_lidar_scan, write_mask_npy};
-use radar_ogm::patchwork::{Patchwork, PatchworkMode, PatchworkParams};
+use radar_ogm_patchwork::{Patchwork, PatchworkMode, PatchworkParams};
 
 /// Patchwork++ ground segmentation of LiDAR scans → per-point ground masks.
 ///

@@ -8,7 +8,16 @@ use indicatif::{ProgressBar, ProgressStyle};
 use radar_ogm::dataset::{write_labels, SceneReader};
 use radar_ogm::labels::io::write_mask_npy;
 use radar_ogm::labels::{LabelParams, Labeler, PlaneSource};
-use radar_ogm::patchwork::PatchworkMode;
+use radar_ogm::PolarGeometry;
+use radar_ogm_patchwork::{Patchwork, PatchworkMode};
+
+/// A [`Labeler`] with the Patchwork++ plugin as its ground segmenter: the `patchwork` section
+/// and `patchwork_mode` of the label parameters are mapped onto
+/// [`radar_ogm_patchwork::PatchworkParams`] (errors name the offending field).
+pub fn patchwork_labeler(params: LabelParams, geometry: PolarGeometry) -> anyhow::Result<Labeler> {
+    let segmenter = Patchwork::from_label_params(&params)?;
+    Ok(Labeler::new(params, geometry, Box::new(segmenter))?)
+}
 
 /// Where the radar ← LiDAR transform comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -64,11 +73,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         params.patchwork_mode = PatchworkMode::Sequential;
     }
     if let Some(h) = args.sensor_height {
-        params.patchwork.sensor_height = h;
+        params.validate()?;
+        match &mut params.patchwork {
+            serde_json::Value::Object(section) => {
+                section.insert("sensor_height".into(), serde_json::json!(h));
+            }
+            other => *other = serde_json::json!({ "sensor_height": h }),
+        }
     }
     let reader = SceneReader::open(&args.scene)?;
     let geometry = reader.meta().geometry.clone();
-    let mut labeler = Labeler::new(params, geometry)?;
+    let mut labeler = patchwork_labeler(params, geometry)?;
     if args.extrinsic == ExtrinsicChoice::Scene {
         let t = reader.radar_extrinsic_pose()?.inverse() * reader.lidar_extrinsic_pose()?;
         if t == nalgebra::Isometry3::identity() {

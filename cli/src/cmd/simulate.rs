@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use radar_ogm::dataset::{pose_to_row, write_labels, SceneMeta, SceneWriter};
 use radar_ogm::geometry::SensorConfig;
-use radar_ogm::labels::{LabelParams, Labeler};
+use radar_ogm::labels::LabelParams;
 use radar_ogm::{FirstReturn, FrameSource, LidarSweep, PointCloud, RdaCube, ValidMask};
 use radar_ogm_sim::realism::first_return_from_truth;
 use radar_ogm_sim::scene::presets::Split;
@@ -122,7 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut cube = RdaCube::zeros(&geometry);
         let lidar_to_radar = src.radar_extrinsic().inverse() * src.lidar_extrinsic();
         let mut labeler = if lidar_labels {
-            let mut l = Labeler::new(LabelParams::default(), geometry.clone())?;
+            let mut l = super::label::patchwork_labeler(LabelParams::default(), geometry.clone())?;
             l.set_radar_from_lidar(lidar_to_radar);
             Some(l)
         } else {

@@ -6,8 +6,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::check;
-use crate::error::{Error, Result};
+use radar_ogm::check;
+
+use crate::error::PatchworkError;
+
+type Result<T> = std::result::Result<T, PatchworkError>;
 
 /// Largest `num_iter` accepted (upstream uses 3): bounds the work per patch.
 pub const MAX_ITERATIONS: usize = 100;
@@ -127,11 +130,11 @@ impl PatchworkParams {
             ("adaptive_seed_selection_margin", self.adaptive_seed_selection_margin),
         ];
         for (name, v) in finite {
-            check::finite(&format!("patchwork.{name}"), v)?;
+            check::finite(name, v)?;
         }
         if self.num_zones != 4 {
-            return Err(Error::params(
-                "patchwork.num_zones",
+            return Err(PatchworkError::params(
+                "num_zones",
                 format!("the concentric zone model is defined for exactly 4 zones, got {}", self.num_zones),
             ));
         }
@@ -139,46 +142,46 @@ impl PatchworkParams {
             [("num_sectors_each_zone", &self.num_sectors_each_zone), ("num_rings_each_zone", &self.num_rings_each_zone)]
         {
             if v.len() != self.num_zones {
-                return Err(Error::params(
-                    format!("patchwork.{name}"),
+                return Err(PatchworkError::params(
+                    name,
                     format!("needs one entry per zone ({}), got {}", self.num_zones, v.len()),
                 ));
             }
             for (i, &n) in v.iter().enumerate() {
-                check::int_in_range(&format!("patchwork.{name}[{i}]"), n, 1, MAX_BINS_PER_ZONE)?;
+                check::int_in_range(&format!("{name}[{i}]"), n, 1, MAX_BINS_PER_ZONE)?;
             }
         }
         if !(self.min_range >= 0.0 && self.max_range > self.min_range) {
-            return Err(Error::params(
-                "patchwork.max_range",
+            return Err(PatchworkError::params(
+                "max_range",
                 format!("need 0 ≤ min_range < max_range, got {} and {}", self.min_range, self.max_range),
             ));
         }
-        check::int_in_range("patchwork.num_iter", self.num_iter, 1, MAX_ITERATIONS)?;
-        check::int_in_range("patchwork.num_lpr", self.num_lpr, 1, MAX_POINT_COUNT)?;
-        check::int_in_range("patchwork.num_min_pts", self.num_min_pts, 0, MAX_POINT_COUNT)?;
-        check::int_in_range("patchwork.max_flatness_storage", self.max_flatness_storage, 0, MAX_POINT_COUNT)?;
-        check::int_in_range("patchwork.max_elevation_storage", self.max_elevation_storage, 0, MAX_POINT_COUNT)?;
+        check::int_in_range("num_iter", self.num_iter, 1, MAX_ITERATIONS)?;
+        check::int_in_range("num_lpr", self.num_lpr, 1, MAX_POINT_COUNT)?;
+        check::int_in_range("num_min_pts", self.num_min_pts, 0, MAX_POINT_COUNT)?;
+        check::int_in_range("max_flatness_storage", self.max_flatness_storage, 0, MAX_POINT_COUNT)?;
+        check::int_in_range("max_elevation_storage", self.max_elevation_storage, 0, MAX_POINT_COUNT)?;
         for (name, v) in
             [("th_dist", self.th_dist), ("th_dist_v", self.th_dist_v), ("sensor_height", self.sensor_height)]
         {
-            check::non_negative(&format!("patchwork.{name}"), v)?;
+            check::non_negative(name, v)?;
         }
         let rings: usize = self.num_rings_each_zone.iter().sum();
         if self.num_rings_of_interest > rings {
-            return Err(Error::params(
-                "patchwork.num_rings_of_interest",
+            return Err(PatchworkError::params(
+                "num_rings_of_interest",
                 format!("{} exceeds the number of concentric rings ({rings})", self.num_rings_of_interest),
             ));
         }
         for (name, v) in [("elevation_thr", &self.elevation_thr), ("flatness_thr", &self.flatness_thr)] {
             if v.len() < self.num_rings_of_interest {
-                return Err(Error::params(
-                    format!("patchwork.{name}"),
+                return Err(PatchworkError::params(
+                    name,
                     format!("needs num_rings_of_interest = {} entries, got {}", self.num_rings_of_interest, v.len()),
                 ));
             }
-            check::all_finite(&format!("patchwork.{name}"), v)?;
+            check::all_finite(name, v)?;
         }
         Ok(())
     }

@@ -1,3 +1,5 @@
+//! # radar-ogm-patchwork
+//!
 //! A port of **Patchwork++** ground segmentation (Lee, Lim, Myung, IROS 2022), behaving as
 //! the PyPI `pypatchworkpp` 1.4.1 build does.
 //!
@@ -17,40 +19,63 @@
 //! cleared after every ring, the plane fit accumulates moments in double and solves a
 //! symmetric eigenproblem, and azimuth maps to [0, 2π) with r = hypot(x, y).
 //!
+//! [`Patchwork`] implements the core's [`GroundSegmenter`], so a
+//! [`Labeler`](radar_ogm::labels::Labeler) can take it; [`PatchworkParams`] are its serde
+//! parameters (upstream defaults), [`PatchworkError`] its error (wrapping
+//! [`radar_ogm::Error`]) and [`NAME`] its label.
+//!
+//! ```
+//! use radar_ogm_patchwork::{Patchwork, PatchworkMode, PatchworkParams};
+//! // A flat road 1.7 m below the sensor, ring by ring (x forward, y left, z up, intensity).
+//! let sweep: Vec<[f32; 4]> = (0..100)
+//!     .flat_map(|r| (0..360).map(move |a| (3.0 + 0.3 * r as f32, (a as f32).to_radians())))
+//!     .map(|(r, a)| [r * a.cos(), r * a.sin(), -1.7, 0.5])
+//!     .collect();
+//! let mut pw = Patchwork::new(PatchworkParams::with_sensor_height(1.7), PatchworkMode::PerSweep)?;
+//! let mut is_ground = Vec::new();
+//! pw.segment_into(&sweep, true, &mut is_ground)?;
+//! assert!(is_ground.iter().filter(|&&g| g).count() > 35_000);
+//! # Ok::<(), radar_ogm_patchwork::PatchworkError>(())
+//! ```
+//!
 //! [`Patchwork`] implements [`GroundSegmenter`]. In [`PatchworkMode::PerSweep`] every call
 //! starts from the initial parameters (a fresh segmenter per sweep); in
 //! [`PatchworkMode::Sequential`] the A-GLE state carries across calls, as the upstream object
 //! does when fed a sequence.
 
+#![deny(missing_docs)]
+
 pub mod adaptive;
 pub mod czm;
+pub mod error;
 pub mod params;
 pub mod plane;
 pub mod rnr;
 
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 pub use adaptive::AdaptiveState;
 pub use czm::ConcentricZoneModel;
+pub use error::PatchworkError;
 pub use params::PatchworkParams;
 pub use plane::{PatchPoint, PlaneFit};
+/// Whether the adaptive state carries over between sweeps (the core's
+/// [`SegmenterMode`](radar_ogm::ground::SegmenterMode), the `patchwork_mode` of the label
+/// parameters).
+pub use radar_ogm::ground::SegmenterMode as PatchworkMode;
 
-use crate::error::{Error, Result};
-use crate::ground::{GroundLabels, GroundSegmenter};
-use crate::pointcloud::PointCloud;
 use adaptive::RevertCandidate;
 use plane::{fit_plane, seed_prefix, Moments};
+use radar_ogm::error::Error;
+use radar_ogm::ground::{GroundLabels, GroundSegmenter};
+use radar_ogm::labels::LabelParams;
+use radar_ogm::pointcloud::PointCloud;
 
-/// Whether the adaptive state carries over between sweeps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PatchworkMode {
-    /// Every sweep is segmented by a segmenter in its initial state (`reset()` before each).
-    #[default]
-    PerSweep,
-    /// A-GLE thresholds and the sensor-height estimate persist across sweeps of a sequence.
-    Sequential,
-}
+/// The plugin's label (its name in parameter paths and errors).
+pub const NAME: &str = "patchwork";
+
+/// Results of this crate.
+pub type Result<T> = std::result::Result<T, PatchworkError>;
 
 const NOT_BINNED: u32 = u32::MAX;
 
@@ -127,6 +152,15 @@ impl Patchwork {
         }
     }
 
+    /// Build the segmenter a label pipeline asks for: the `patchwork` section of
+    /// [`LabelParams`] (any subset of [`PatchworkParams`]' fields, JSON; `{}` or `null` = the
+    /// defaults) in the mode `patchwork_mode`. An unknown or mistyped field is
+    /// [`PatchworkError::InvalidParams`] naming `labels.patchwork`.
+    pub fn from_label_params(labels: &LabelParams) -> Result<Self> {
+        let params = params_from_json(&labels.patchwork)?;
+        Self::new(params, labels.patchwork_mode)
+    }
+
     /// The parameters.
     pub fn params(&self) -> &PatchworkParams {
         &self.params
@@ -160,10 +194,11 @@ impl Patchwork {
                 what: "LiDAR point given to Patchwork++".into(),
                 location: format!("point {i}"),
                 value: value as f64,
-            });
+            }
+            .into());
         }
         if points.len() >= NOT_BINNED as usize {
-            return Err(Error::shape("LiDAR sweep", format!("fewer than {NOT_BINNED} points"), points.len()));
+            return Err(Error::shape("LiDAR sweep", format!("fewer than {NOT_BINNED} points"), points.len()).into());
         }
         if self.mode == PatchworkMode::PerSweep {
             self.reset();
@@ -371,11 +406,24 @@ fn mark(mask: &mut [bool], indices: &[u32]) {
     }
 }
 
+/// [`PatchworkParams`] from a JSON value (any subset of the fields; `null` = the defaults),
+/// validated.
+pub fn params_from_json(value: &serde_json::Value) -> Result<PatchworkParams> {
+    let params: PatchworkParams = if value.is_null() {
+        PatchworkParams::default()
+    } else {
+        PatchworkParams::deserialize(value)
+            .map_err(|e| PatchworkError::params("labels.patchwork", format!("not valid Patchwork++ parameters: {e}")))?
+    };
+    params.validate()?;
+    Ok(params)
+}
+
 impl GroundSegmenter for Patchwork {
     /// Segment a sweep; intensity is used for RNR (KITTI 0–1 scale; a source without
     /// intensity stores 0, which makes low points eligible for RNR — build the segmenter with
     /// `enable_rnr = false` or call [`Patchwork::segment_into`] with `has_intensity = false`).
-    fn segment(&mut self, cloud: &PointCloud) -> Result<GroundLabels> {
+    fn segment(&mut self, cloud: &PointCloud) -> radar_ogm::Result<GroundLabels> {
         let mut is_ground = Vec::new();
         self.segment_into(&cloud.points, true, &mut is_ground)?;
         Ok(GroundLabels { is_ground })
@@ -438,6 +486,41 @@ mod tests {
         assert!(seq.adaptive_state().elevation_thr[0] != 0.0);
         seq.reset();
         assert_eq!(seq.adaptive_state(), &AdaptiveState::new(&PatchworkParams::default()));
+    }
+
+    #[test]
+    fn label_params_section_maps_onto_the_plugin() {
+        let labels: LabelParams =
+            serde_json::from_str(r#"{"patchwork": {"sensor_height": 1.85}, "patchwork_mode": "sequential"}"#).unwrap();
+        let pw = Patchwork::from_label_params(&labels).unwrap();
+        assert_eq!(pw.params(), &PatchworkParams::with_sensor_height(1.85));
+        assert_eq!(pw.mode(), PatchworkMode::Sequential);
+        // The default section is `{}`: the upstream defaults, per sweep.
+        let pw = Patchwork::from_label_params(&LabelParams::default()).unwrap();
+        assert_eq!((pw.params(), pw.mode()), (&PatchworkParams::default(), PatchworkMode::PerSweep));
+        assert_eq!(params_from_json(&serde_json::Value::Null).unwrap(), PatchworkParams::default());
+        // A misspelt field is refused, naming the section and the field.
+        let bad: LabelParams = serde_json::from_str(r#"{"patchwork": {"sensor_hieght": 1.85}}"#).unwrap();
+        let err = Patchwork::from_label_params(&bad).unwrap_err();
+        assert!(
+            matches!(&err, PatchworkError::InvalidParams { field, reason }
+            if field == "labels.patchwork" && reason.contains("sensor_hieght")),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn invalid_params_are_one_variant_and_convert_to_the_core() {
+        let err = Patchwork::new(PatchworkParams { th_dist: -1.0, ..Default::default() }, PatchworkMode::PerSweep)
+            .unwrap_err();
+        assert!(matches!(&err, PatchworkError::InvalidParams { field, .. } if field == "th_dist"), "{err}");
+        assert!(err.to_string().starts_with("invalid patchwork parameter `th_dist`"), "{err}");
+        let core: radar_ogm::Error = err.into();
+        assert!(matches!(&core, radar_ogm::Error::InvalidParams { field, .. } if field == "patchwork.th_dist"));
+        // Input errors stay the core's.
+        let mut pw = Patchwork::with_defaults();
+        let err = pw.segment_into(&[[f32::NAN, 0.0, 0.0, 0.0]], true, &mut Vec::new()).unwrap_err();
+        assert!(matches!(radar_ogm::Error::from(err), radar_ogm::Error::NonFinite { .. }));
     }
 
     #[test]
