@@ -35,14 +35,18 @@
 //! ```
 #![deny(missing_docs)]
 
-pub mod algorithm;
+mod chain;
 pub mod error;
 pub mod io;
 pub mod params;
+mod simd;
+mod tdma;
 pub mod ti;
+mod window;
 
-pub use algorithm::{CascadeFrontend, TdmaPlan};
+pub use chain::CascadeFrontend;
 pub use error::FrontendError;
+pub use tdma::TdmaPlan;
 
 /// The plugin's name, used as the label of its errors (`frontend.<field>`).
 pub const NAME: &str = "frontend";
