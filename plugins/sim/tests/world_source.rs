@@ -99,6 +99,10 @@ fn bad_configs_are_typed_errors() {
 #[test]
 fn open_road_has_more_no_hit_and_longer_first_returns_than_urban() {
     use radar_ogm_sim::realism::first_return_from_truth;
+    let src_limit = {
+        let g = SimSource::new(config(Preset::OpenRoad, 1)).unwrap().geometry().clone();
+        g.range_of(g.range_bins() - 1)
+    };
     let stats = |preset: Preset| {
         let (mut no_hit, mut valid, mut ranges) = (0usize, 0usize, Vec::new());
         for seed in [0, 5] {
@@ -125,13 +129,22 @@ fn open_road_has_more_no_hit_and_longer_first_returns_than_urban() {
         }
         ranges.sort_by(|a, b| a.total_cmp(b));
         let median = if ranges.is_empty() { f64::INFINITY } else { ranges[ranges.len() / 2] };
-        (no_hit as f64 / valid as f64, median)
+        // Mean first return over all valid columns, no-hit at the range limit (what the
+        // first-return MAE of a column-blind predictor sees).
+        let limit = src_limit;
+        let mean = (ranges.iter().sum::<f64>() + no_hit as f64 * limit) / valid as f64;
+        (no_hit as f64 / valid as f64, median, mean)
     };
-    let (open_nh, open_med) = stats(Preset::OpenRoad);
-    let (urban_nh, urban_med) = stats(Preset::UrbanCanyon);
+    let (open_nh, open_med, open_mean) = stats(Preset::OpenRoad);
+    let (urban_nh, urban_med, urban_mean) = stats(Preset::UrbanCanyon);
     eprintln!(
-        "no-hit open {open_nh:.3} urban {urban_nh:.3}; median first return open {open_med:.1} m urban {urban_med:.1} m"
+        "no-hit open {open_nh:.3} urban {urban_nh:.3}; median hit first return open {open_med:.1} m urban \
+         {urban_med:.1} m; mean with no-hit at the limit open {open_mean:.1} m urban {urban_mean:.1} m"
     );
     assert!(open_nh > urban_nh + 0.3, "no-hit share: open {open_nh:.2} vs urban {urban_nh:.2}");
-    assert!(open_med > 1.5 * urban_med, "median first return: open {open_med:.1} m vs urban {urban_med:.1} m");
+    // The open road's sparse far structure (issue 11) sits at 4–40 m, so its few hits are not
+    // much farther than the canyon's; counting no-hit columns at the range limit it is far
+    // more open.
+    assert!(open_med > urban_med, "median hit first return: open {open_med:.1} m vs urban {urban_med:.1} m");
+    assert!(open_mean > 1.5 * urban_mean, "mean first return: open {open_mean:.1} m vs urban {urban_mean:.1} m");
 }
