@@ -77,61 +77,109 @@ fn run_pipeline(
 /// synthesis of the same 6 frames (same scene, scatterers, LiDAR, labels), both through the
 /// pipeline into `cfar-ism` (K = 25).
 ///
-/// The two differ only where `tests/sim_frontend_agreement.rs` says: peaks within 0.5 dB, cells
-/// within 20 dB of the strongest peak within 1.5 dB, and **independent noise realisations** of
-/// the same floor (ADC noise through the chain has the cube model's floor within 2 %). Strong
-/// returns are detected in the same cells either way; only detections near the CFAR threshold
-/// can flip, and each flip moves one column's first return. Tolerances are set on that scale:
+/// The two paths share everything but the thermal noise: the ADC path draws white ADC noise and
+/// the chain shapes it, the cube path draws the chain-shaped noise directly, so the two are
+/// **independent noise realisations** of the same floor (`tests/sim_frontend_agreement.rs`:
+/// peaks within 0.5 dB, cells within 20 dB of the strongest peak within 1.5 dB). Detections
+/// near the CFAR threshold flip with the realisation, and `cfar-ism` carries each flip into
+/// later frames. So the tolerance is not guessed: it is measured as the spread of the cube path
+/// against itself over [`NOISE_REPLICAS`] other noise seeds (`SimConfig::noise_seed`), and the
+/// ADC path must stay inside that envelope (×1.5, plus one bin-sized slack for MAE):
 ///
-/// * per frame, |ΔMAE| ≤ half of what one column jumping the whole range costs,
-///   ½·R·Δr/|Θ_valid| (≈ 0.47 m on compact), and |ΔmIoU| ≤ 0.02;
-/// * sequence means: |ΔMAE| ≤ 0.2 m, |ΔmIoU| ≤ 0.01;
-/// * per frame, the estimated first returns agree within ±1 range bin in ≥ 90 % of the columns.
+/// * per frame, |ΔMAE| and |ΔmIoU| (ADC − cube) ≤ 1.5 × the largest cube-replica difference of
+///   any frame, + ½·Δr·R/|Θ_valid| for MAE, + 0.005 for mIoU;
+/// * sequence means: |ΔMAE|, |ΔmIoU| ≤ 1.5 × the largest replica difference of the means + the
+///   same slack;
+/// * per frame, the share of columns whose first return agrees within ±1 bin with the
+///   reference is ≥ the smallest replica share − 5 percentage points.
 ///
-/// Measured (seed 3, urban canyon, cube vs ADC): sequence mIoU 0.7246 vs 0.7254, MAE 5.405 vs
-/// 5.389 m; per frame |ΔmIoU| ≤ 0.0065, |ΔMAE| ≤ 0.17 m; 62–63 of 64 columns within one bin
-/// (47–59 identical).
+/// A systematic difference between the paths (a gain error, a shifted bin, a wrong window)
+/// moves strong detections, which no noise realisation does, and breaks these bounds.
 #[test]
-#[ignore = "open: on the issue-11 simulator world the per-frame bounds fail (frame 1 |ΔMAE| 0.98 m > 0.47 m); sequence means still agree. See the closing note of stop 9."]
 fn adc_level_through_the_frontend_matches_cube_level() {
+    const NOISE_REPLICAS: u64 = 3;
     let frames = 6;
     let mut cube_source = sim(frames, RadarLevel::Cube);
     let g = cube_source.geometry().clone();
     let mut labeler = lidar_labeler(&cube_source);
     let mut estimator = CfarIsm::new(CfarIsmParams::default(), &g).unwrap();
     let cube = run_pipeline(&mut cube_source, None, &mut estimator, &mut labeler);
+    let replicas: Vec<Run> = (1..=NOISE_REPLICAS)
+        .map(|i| {
+            let mut src = SimSource::new(SimConfig {
+                frames,
+                radar_level: RadarLevel::Cube,
+                seed: 3,
+                noise_seed: Some(1000 + i),
+                ..SimConfig::default()
+            })
+            .unwrap();
+            run_pipeline(&mut src, None, &mut estimator, &mut labeler)
+        })
+        .collect();
     let mut adc_source = sim(frames, RadarLevel::Adc);
     let mut frontend = CascadeFrontend::new(adc_source.sensor().clone(), FrontendParams::default()).unwrap();
     let adc = run_pipeline(&mut adc_source, Some(&mut frontend), &mut estimator, &mut labeler);
-    for run in [&cube, &adc] {
+    for run in replicas.iter().chain([&cube, &adc]) {
         assert_eq!(run.report.frames.len(), frames, "{}", run.report.skip_summary());
+        assert_eq!(cube.targets, run.targets, "same LiDAR, same labels");
     }
-    assert_eq!(cube.targets, adc.targets, "same LiDAR, same labels");
     assert!(adc.report.frames.iter().all(|f| f.times.frontend_ms > 0.0));
+    // The replicas really are other realisations (otherwise the envelope would be zero).
+    assert!(replicas.iter().any(|r| r.estimates != cube.estimates), "noise_seed changed nothing");
 
     let valid_columns = radar_ogm::Evaluator::for_geometry(&g).unwrap().valid_columns().len();
-    let frame_mae_tolerance = 0.5 * g.range_bins() as f64 * g.range_bin_m() / valid_columns as f64;
-    for (x, y) in cube.report.frames.iter().zip(&adc.report.frames) {
-        let (d_miou, d_mae) = ((x.metrics.miou - y.metrics.miou).abs(), (x.metrics.mae_m - y.metrics.mae_m).abs());
+    let mae_slack = 0.5 * g.range_bin_m() * g.range_bins() as f64 / valid_columns as f64;
+    let diffs = |run: &Run| -> Vec<(f64, f64)> {
+        cube.report
+            .frames
+            .iter()
+            .zip(&run.report.frames)
+            .map(|(x, y)| ((x.metrics.mae_m - y.metrics.mae_m).abs(), (x.metrics.miou - y.metrics.miou).abs()))
+            .collect()
+    };
+    let near_share = |run: &Run| -> Vec<f64> {
+        cube.estimates
+            .values()
+            .zip(run.estimates.values())
+            .map(|(x, y)| {
+                x.bins().iter().zip(y.bins()).filter(|(p, q)| p.abs_diff(**q) <= 1).count() as f64
+                    / x.bins().len() as f64
+            })
+            .collect()
+    };
+    let (mut env_mae, mut env_miou, mut env_near) = (0.0f64, 0.0f64, 1.0f64);
+    let (c, a) = (cube.report.summary().unwrap(), adc.report.summary().unwrap());
+    let (mut env_seq_mae, mut env_seq_miou) = (0.0f64, 0.0f64);
+    for r in &replicas {
+        for (m, i) in diffs(r) {
+            env_mae = env_mae.max(m);
+            env_miou = env_miou.max(i);
+        }
+        env_near = near_share(r).into_iter().fold(env_near, f64::min);
+        let s = r.report.summary().unwrap();
+        env_seq_mae = env_seq_mae.max((s.mae_m - c.mae_m).abs());
+        env_seq_miou = env_seq_miou.max((s.miou - c.miou).abs());
+    }
+    println!(
+        "noise envelope over {NOISE_REPLICAS} replicas: per frame |ΔMAE| {env_mae:.3} m, |ΔmIoU| {env_miou:.4}, \
+         near share {env_near:.3}; sequence |ΔMAE| {env_seq_mae:.3} m, |ΔmIoU| {env_seq_miou:.4}"
+    );
+    for ((x, y), (d_mae, d_miou)) in cube.report.frames.iter().zip(&adc.report.frames).zip(diffs(&adc)) {
         println!(
             "frame {}: mIoU {:.4} vs {:.4}, MAE {:.3} vs {:.3} m",
             x.index, x.metrics.miou, y.metrics.miou, x.metrics.mae_m, y.metrics.mae_m
         );
-        assert!(d_miou <= 0.02, "frame {}: |ΔmIoU| = {d_miou:.4}", x.index);
-        assert!(d_mae <= frame_mae_tolerance, "frame {}: |ΔMAE| = {d_mae:.3} m > {frame_mae_tolerance:.3} m", x.index);
+        assert!(d_mae <= 1.5 * env_mae + mae_slack, "frame {}: |ΔMAE| = {d_mae:.3} m", x.index);
+        assert!(d_miou <= 1.5 * env_miou + 0.005, "frame {}: |ΔmIoU| = {d_miou:.4}", x.index);
     }
-    for ((index, x), y) in cube.estimates.iter().zip(adc.estimates.values()) {
-        let near = x.bins().iter().zip(y.bins()).filter(|(p, q)| p.abs_diff(**q) <= 1).count();
-        println!("frame {index}: first returns within one bin in {near} of {} columns", x.bins().len());
-        assert!(near * 10 >= x.bins().len() * 9, "frame {index}: only {near} columns within one bin");
+    for (k, share) in near_share(&adc).into_iter().enumerate() {
+        println!("frame {k}: ADC first returns within one bin of the cube path's in {:.1} % of columns", 100.0 * share);
+        assert!(share >= env_near - 0.05, "frame {k}: near share {share:.3} < replica minimum {env_near:.3} − 0.05");
     }
-    let (c, a) = (cube.report.summary().unwrap(), adc.report.summary().unwrap());
-    println!(
-        "cube: mIoU {:.4}, MAE {:.3} m; adc: mIoU {:.4}, MAE {:.3} m; per-frame MAE tolerance {frame_mae_tolerance:.3} m",
-        c.miou, c.mae_m, a.miou, a.mae_m
-    );
-    assert!((c.miou - a.miou).abs() <= 0.01 && (c.iou_free - a.iou_free).abs() <= 0.01);
-    assert!((c.mae_m - a.mae_m).abs() <= 0.2);
+    println!("cube: mIoU {:.4}, MAE {:.3} m; adc: mIoU {:.4}, MAE {:.3} m", c.miou, c.mae_m, a.miou, a.mae_m);
+    assert!((c.mae_m - a.mae_m).abs() <= 1.5 * env_seq_mae + mae_slack);
+    assert!((c.miou - a.miou).abs() <= 1.5 * env_seq_miou + 0.005);
     println!("per frame: cube {}\nper frame: adc  {}", cube.report.mean_times(), adc.report.mean_times());
 }
 

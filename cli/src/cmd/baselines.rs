@@ -49,6 +49,10 @@ pub struct Args {
     /// Skip `cfar-ism` (fast look at the radar-free baselines).
     #[arg(long)]
     pub no_cfar: bool,
+    /// Write each scene's `cfar-ism` first returns here as `scene_N_cfar-ism.npy` ((T, A) int32
+    /// range bins, R = no hit), for inspection next to the labels.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
 }
 
 /// One method's scores on one scene.
@@ -225,6 +229,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         let extrinsic = row_to_pose(&s.reader.meta().radar_extrinsic, "radar_extrinsic")?;
         let (mut valid_cols, mut nohit_cols) = (0usize, 0usize);
+        let mut dumped: Vec<i32> = Vec::new();
         for (k, label) in s.labels.iter().enumerate() {
             for &a in evaluator.valid_columns() {
                 valid_cols += 1;
@@ -272,7 +277,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     q.push(m);
                 }
                 tally(&mut split, "cfar-ism", &est.first_return);
+                if args.dump.is_some() {
+                    dumped.extend(est.first_return.bins().iter().map(|&b| b as i32));
+                }
             }
+        }
+        if let (Some(dir), false) = (&args.dump, dumped.is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let a = geometry.azimuth_bins();
+            let arr = ndarray::Array2::from_shape_vec((dumped.len() / a, a), dumped)?;
+            let path = dir.join(format!("scene_{}_cfar-ism.npy", s.number));
+            radar_ogm::npy::write(&path, &arr).with_context(|| format!("writing {}", path.display()))?;
         }
         let mut methods = Vec::new();
         for n in names {

@@ -76,6 +76,11 @@ pub struct Args {
     /// overridden by the flags).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Write only these scene numbers (comma-separated, each in 1..N); default all of 1..N.
+    /// A scene's world depends only on its preset and the seed, so `--only 6` writes the same
+    /// `scene_6` as a full run.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<usize>,
 }
 
 /// Run the command.
@@ -98,12 +103,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => SimConfig::default(),
     };
     let sensor = SensorConfig::by_name(&args.geometry)?;
-    let bar = ProgressBar::new((args.scenes * args.frames) as u64);
+    let n_scenes = if args.only.is_empty() { args.scenes } else { args.only.len() };
+    let bar = ProgressBar::new((n_scenes * args.frames) as u64);
     bar.set_style(
         ProgressStyle::with_template("{msg:24} [{bar:40}] {pos}/{len} frames, {elapsed} elapsed, eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    for n in 1..=args.scenes {
+    if let Some(bad) = args.only.iter().find(|n| !(1..=args.scenes).contains(*n)) {
+        anyhow::bail!("--only: scene {bad} is outside 1..{}", args.scenes);
+    }
+    let scenes: Vec<usize> =
+        if args.only.is_empty() { (1..=args.scenes).collect() } else { args.only.clone() };
+    for &n in &scenes {
         let preset = Preset::from_scene_number(n)?;
         bar.set_message(format!("scene_{n} {}", preset.name()));
         let mut cfg = base.clone();
@@ -206,6 +217,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     bar.finish_with_message("done");
-    eprintln!("wrote {} scene(s) to {}", args.scenes, args.out.display());
+    eprintln!("wrote {} scene(s) to {}", n_scenes, args.out.display());
     Ok(())
 }

@@ -55,6 +55,10 @@ pub struct SimConfig {
     pub preset: Preset,
     /// Seed of scene generation and all per-frame randomness.
     pub seed: u64,
+    /// Seed of the radar's thermal noise only (cube or ADC samples); `None` = derived from
+    /// `seed`. Two configs that differ only here give the same world, scatterers and LiDAR and
+    /// independent noise realisations: the way to measure how much a result owes to the noise.
+    pub noise_seed: Option<u64>,
     /// Number of radar frames.
     pub frames: usize,
     /// Cube or ADC output.
@@ -87,6 +91,7 @@ impl Default for SimConfig {
             geometry: "compact".into(),
             preset: Preset::UrbanCanyon,
             seed: 0,
+            noise_seed: None,
             frames: 50,
             radar_level: RadarLevel::Cube,
             frame_rate_hz: 10.0,

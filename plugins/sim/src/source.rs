@@ -211,7 +211,8 @@ impl SimSource {
         adc: Option<&mut AdcFrame>,
     ) -> Result<(), SimError> {
         self.scatterers_at(k);
-        let mut rng = ChaCha8Rng::seed_from_u64(hash3(self.config.seed, k as u64, 0x4ADA));
+        let noise_seed = self.config.noise_seed.unwrap_or(self.config.seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(hash3(noise_seed, k as u64, 0x4ADA));
         if let Some(c) = cube {
             self.radar.synthesize_cube(&self.scatterers, &mut rng, c)?;
         }

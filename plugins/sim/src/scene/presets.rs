@@ -127,7 +127,11 @@ impl Preset {
 pub struct SceneParams {
     /// Multiplier of static object densities (1 = the preset's own), ≥ 0.
     pub object_density: f64,
-    /// Multiplier of moving-actor densities, ≥ 0.
+    /// Multiplier of moving-actor densities (cars ahead and oncoming, cross traffic,
+    /// pedestrians, cyclists), ≥ 0. Default 3: the presets' base rates describe quiet streets,
+    /// and with them most frames hold no road user in front of the radar; at 3× a lead or
+    /// oncoming vehicle, cyclist or pedestrian is in view in most urban frames, as in RaDelft's
+    /// Delft recordings (issue 11 measured the no-radar prior against `cfar-ism` at 1× and 3×).
     pub actor_density: f64,
     /// Length of the ego route, m (> 0); the source sizes it from the frame count when it
     /// builds the scene.
@@ -136,7 +140,7 @@ pub struct SceneParams {
 
 impl Default for SceneParams {
     fn default() -> Self {
-        SceneParams { object_density: 1.0, actor_density: 1.0, route_length_m: 400.0 }
+        SceneParams { object_density: 1.0, actor_density: 3.0, route_length_m: 400.0 }
     }
 }
 
@@ -372,6 +376,10 @@ fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> 
         };
         // Turn direction: random (not alternating), so routes of two seeds differ in shape.
         sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+        // A recording starts anywhere in the road's pattern, not always at the start of a long
+        // straight: the first straight is a random fraction of its drawn length, so the first
+        // bend often falls inside a short (100-frame) scene.
+        let straight = if segs.is_empty() { straight * rng.gen_range(0.0..1.0) } else { straight };
         segs.push(Segment::Straight(straight.min(left)));
         left -= straight;
         if left <= 0.0 {
