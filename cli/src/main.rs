@@ -1,6 +1,6 @@
 //! The `radar-ogm` command-line tool.
 
-mod cmd;
+use radar_ogm_cli::cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -28,8 +28,14 @@ enum Command {
     Label(cmd::label::Args),
     /// Two-stage OS-CFAR detection on a cube, or the 2-D stage on a power map.
     Detect(cmd::detect::Args),
-    /// Run an estimator over a scene folder and print its metrics and skipped frames.
+    /// Run an estimator over a scene folder (or score a prediction file) and print its metrics.
     Evaluate(cmd::evaluate::Args),
+    /// The main job: every estimator side by side on the test scenes, tables, report and pictures.
+    Compare(cmd::compare::Args),
+    /// Fit the `column-prior` baseline on a dataset's training scenes and write its model file.
+    FitPrior(cmd::fit_prior::Args),
+    /// Run one estimator over a scene: per-frame first returns (.npy), optional ROS grids and BEV PNGs.
+    Estimate(cmd::estimate::Args),
 }
 
 fn main() {
@@ -44,6 +50,9 @@ fn main() {
         Command::Label(a) => cmd::label::run(a),
         Command::Detect(a) => cmd::detect::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
+        Command::Compare(a) => cmd::compare::run(a),
+        Command::FitPrior(a) => cmd::fit_prior::run(a),
+        Command::Estimate(a) => cmd::estimate::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -15,9 +15,9 @@
 //! scene, the Pearson correlation across valid columns of the two datasets' mean per-column
 //! first-return profiles (m, no-hit = R·Δr).
 //!
-//! The predictors are plain functions here ([`always_no_hit`], [`fit_column_prior`],
-//! [`three_times_median`]) because no plugin may import another; they are candidates for
-//! estimator plugins.
+//! Always no-hit and the column prior are `radar-ogm-baselines`' functions
+//! ([`always_no_hit`], [`fit_column_prior`], also registered there as estimators);
+//! [`three_times_median`] is a plain function here.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -30,6 +30,7 @@ use radar_ogm::estimator::{EstimatorInput, EstimatorRegistry};
 use radar_ogm::geometry::PolarGeometry;
 use radar_ogm::metrics::{Evaluator, SequenceMetrics};
 use radar_ogm::{FirstReturn, RdaCube};
+pub use radar_ogm_baselines::{always_no_hit, fit_column_prior};
 
 /// Reference predictors (no-hit, column prior, 3× median, cfar-ism) per scene of a dataset.
 #[derive(clap::Args, Debug)]
@@ -83,29 +84,6 @@ pub struct SceneScores {
     pub methods: Vec<Score>,
     /// Profile correlation with the `--compare` dataset, if given.
     pub profile_correlation: Option<f64>,
-}
-
-/// Every column no-hit.
-pub fn always_no_hit(geometry: &PolarGeometry) -> anyhow::Result<FirstReturn> {
-    let r = geometry.range_bins();
-    Ok(FirstReturn::new(vec![r; geometry.azimuth_bins()], r)?)
-}
-
-/// Per-column median first return (lower median; no-hit = R) over a set of labels.
-pub fn fit_column_prior(labels: &[&FirstReturn], geometry: &PolarGeometry) -> anyhow::Result<FirstReturn> {
-    let (r, a) = (geometry.range_bins(), geometry.azimuth_bins());
-    if labels.is_empty() {
-        bail!("column prior: no training frames");
-    }
-    let mut col = Vec::with_capacity(labels.len());
-    let mut out = Vec::with_capacity(a);
-    for i in 0..a {
-        col.clear();
-        col.extend(labels.iter().map(|f| f.bins()[i]));
-        col.sort_unstable();
-        out.push(col[(col.len() - 1) / 2]);
-    }
-    Ok(FirstReturn::new(out, r)?)
 }
 
 /// First bin per column above `factor` × the per-range-row median (over the valid columns) of
@@ -203,7 +181,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let train: Vec<&FirstReturn> =
         scenes.iter().filter(|s| args.train.contains(&s.number)).flat_map(|s| s.labels.iter()).collect();
     let prior = fit_column_prior(&train, &geometry).context("fitting the column prior on the train scenes")?;
-    let no_hit = always_no_hit(&geometry)?;
+    let no_hit = always_no_hit(&geometry);
     let other = match &args.compare {
         Some(d) => Some(open_dataset(d)?),
         None => None,

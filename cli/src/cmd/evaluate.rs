@@ -11,7 +11,7 @@ use radar_ogm::dataset::SceneReader;
 use radar_ogm::labels::{LabelParams, Labeler};
 use radar_ogm::metrics::MetricsReport;
 use radar_ogm::pipeline::{FrameOutcome, LabelSource, Pipeline, PipelineOptions, SceneLabels};
-use radar_ogm::{EstimatorConfig, EstimatorRegistry, FrameSource};
+use radar_ogm::{EstimatorConfig, FrameSource};
 
 /// Where the target first returns come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -22,9 +22,15 @@ pub enum LabelChoice {
     Lidar,
 }
 
-/// Run an estimator over a scene folder and score it (valid mask only; thesis §3.2.4).
+/// Run an estimator over a scene folder and score it (valid mask only; thesis §3.2.4), or
+/// score an outside prediction with `--pred`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// Score this (T, A) integer `.npy` of predicted first returns (range bins, R = no-hit)
+    /// instead of running an estimator; `--json` then writes `report.json`'s format
+    /// (`radar-ogm compare`).
+    #[arg(long, value_name = "PRED.npy")]
+    pub pred: Option<PathBuf>,
     /// The scene folder (DESIGN.md §4).
     #[arg(long)]
     pub scene: PathBuf,
@@ -53,9 +59,12 @@ pub struct Args {
     pub quiet: bool,
 }
 
-fn estimator_config(args: &Args) -> anyhow::Result<EstimatorConfig> {
-    let Some(path) = &args.config else {
-        return Ok(EstimatorConfig { kind: args.estimator.clone(), params: serde_json::Value::Null });
+/// The estimator config of `--estimator NAME [--config EST.json]`: the file holds the
+/// estimator's own parameters (any subset) or a whole `{"kind": …, "params": …}` config whose
+/// kind must be `estimator`.
+pub fn estimator_config(estimator: &str, config: Option<&std::path::Path>) -> anyhow::Result<EstimatorConfig> {
+    let Some(path) = config else {
+        return Ok(EstimatorConfig { kind: estimator.to_string(), params: serde_json::Value::Null });
     };
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let value: serde_json::Value =
@@ -63,12 +72,12 @@ fn estimator_config(args: &Args) -> anyhow::Result<EstimatorConfig> {
     if value.get("kind").is_some() {
         let config: EstimatorConfig = serde_json::from_value(value)
             .with_context(|| format!("parsing {} as an estimator config", path.display()))?;
-        if config.kind != args.estimator {
-            bail!("{} configures `{}`, but --estimator is `{}`", path.display(), config.kind, args.estimator);
+        if config.kind != estimator {
+            bail!("{} configures `{}`, but --estimator is `{}`", path.display(), config.kind, estimator);
         }
         return Ok(config);
     }
-    Ok(EstimatorConfig { kind: args.estimator.clone(), params: value })
+    Ok(EstimatorConfig { kind: estimator.to_string(), params: value })
 }
 
 fn lidar_labels(reader: &SceneReader) -> anyhow::Result<Labeler> {
@@ -79,11 +88,13 @@ fn lidar_labels(reader: &SceneReader) -> anyhow::Result<Labeler> {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(pred) = &args.pred {
+        return run_prediction(&args, pred);
+    }
     let mut reader = SceneReader::open(&args.scene)?;
     let geometry = reader.meta().geometry.clone();
-    let mut registry = EstimatorRegistry::new();
-    radar_ogm_cfar::register(&mut registry);
-    let config = estimator_config(&args)?;
+    let registry = crate::compare::default_registry();
+    let config = estimator_config(&args.estimator, args.config.as_deref())?;
     let mut estimator = registry.build(&config, &geometry).with_context(|| format!("building `{}`", config.kind))?;
     let mut labels: Box<dyn LabelSource> = match args.labels {
         LabelChoice::Scene => Box::new(SceneLabels::from_scene(&reader).with_context(|| {
@@ -134,6 +145,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "report": report,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("report written to {}", path.display());
+    }
+    Ok(())
+}
+
+fn run_prediction(args: &Args, pred: &std::path::Path) -> anyhow::Result<()> {
+    let report = crate::compare::score_prediction(&args.scene, pred, args.frames)
+        .with_context(|| format!("scoring {} on {}", pred.display(), args.scene.display()))?;
+    let methods = report.methods.as_deref().unwrap_or(&[]);
+    print!("{}", crate::compare::accuracy_table(methods, &report.skipped));
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
             .with_context(|| format!("writing {}", path.display()))?;
         println!("report written to {}", path.display());
     }

@@ -1,0 +1,323 @@
+//! The comparison (issue 14) on a tiny hand-written dataset: every row present with finite
+//! metrics or an explicit skip; the oracle scores mIoU 1 / MAE 0 through the same path; an
+//! outside prediction equal to the labels scores the same through `evaluate --pred`;
+//! `report.json` parses back with exactly the stated fields; `--split loso` has one block per
+//! scene and the macro row; the pictures are non-trivial.
+//!
+//! The ONNX rows run on the tiny random models of `training/export_test_models.py` when Python
+//! (torch) and ONNX Runtime are there; otherwise they must be listed as skipped with the reason
+//! (and with `RADAR_OGM_PYTHON` set, as in `.ci/run`, their absence is a failure).
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use nalgebra::Isometry3;
+use radar_ogm::dataset::{write_labels, SceneMeta, SceneWriter};
+use radar_ogm::testkit::fixtures::{self, FixtureKind};
+use radar_ogm::{FirstReturn, PolarGeometry, ValidMask};
+use radar_ogm_cli::compare::{self, builtin_rows, CompareOptions, Report, SplitKind};
+
+const FRAMES: usize = 8;
+const SCENES: [usize; 3] = [1, 2, 6];
+
+fn required() -> bool {
+    std::env::var_os("RADAR_OGM_PYTHON").is_some_and(|v| !v.is_empty())
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().expect("workspace root")
+}
+
+/// The exported tiny models, renamed to the comparison's file names, or `None` (loud skip).
+fn test_models(root: &Path) -> Option<(PathBuf, PolarGeometry)> {
+    if let Err(e) = radar_ogm_onnx::runtime::environment() {
+        assert!(!required(), "RADAR_OGM_PYTHON is set but ONNX Runtime is unavailable: {e}");
+        eprintln!("\n******** SKIPPED (compare test, ONNX rows run as skipped): ONNX Runtime: {e} ********\n");
+        return None;
+    }
+    let python = std::env::var_os("RADAR_OGM_PYTHON")
+        .filter(|p| !p.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| Some(workspace().join(".venv/bin/python")).filter(|p| p.exists()))
+        .unwrap_or_else(|| PathBuf::from("python3"));
+    let export = root.join("export");
+    let status = Command::new(&python)
+        .arg(workspace().join("training/export_test_models.py"))
+        .arg(&export)
+        .env("PYTHONPATH", workspace().join("training"))
+        .output();
+    match status {
+        Ok(o) if o.status.success() => {}
+        other => {
+            let why = match other {
+                Ok(o) => String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("").to_string(),
+                Err(e) => e.to_string(),
+            };
+            assert!(!required(), "RADAR_OGM_PYTHON is set but the test models could not be exported: {why}");
+            eprintln!("\n******** SKIPPED (compare test, ONNX rows run as skipped): export failed: {why} ********\n");
+            return None;
+        }
+    }
+    let models = root.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    for (from, to) in [
+        ("first_return", "first_return"),
+        ("first_return_dmax", "first_return_doppler_max"),
+        ("polarnet", "polarnet"),
+        ("temporal_encoder", "temporal_encoder"),
+        ("temporal_fusion_head", "temporal_fusion_head"),
+    ] {
+        std::fs::copy(export.join(format!("{from}.onnx")), models.join(format!("{to}.onnx"))).unwrap();
+        let _ = std::fs::copy(export.join(format!("{from}.card.json")), models.join(format!("{to}.card.json")));
+    }
+    let text = std::fs::read_to_string(export.join("geometry.json")).unwrap();
+    Some((models, serde_json::from_str(&text).unwrap()))
+}
+
+/// Label of frame k of scene n: the wall fixture's first return, shifted by (k + n) mod 3 bins.
+fn label(g: &PolarGeometry, n: usize, k: usize) -> FirstReturn {
+    let wall = fixtures::wall_first_return(g);
+    let r = g.range_bins();
+    let bins = wall.bins().iter().map(|&b| if b >= r { r } else { (b + (k + n) % 3).min(r - 1) }).collect();
+    FirstReturn::new(bins, r).unwrap()
+}
+
+fn write_dataset(dir: &Path, g: &PolarGeometry) {
+    for n in SCENES {
+        let d = dir.join(format!("scene_{n}"));
+        let mut w = SceneWriter::create(&d, SceneMeta::new(format!("scene_{n}"), g.clone(), FRAMES)).unwrap();
+        let mut labels = Vec::new();
+        for k in 0..FRAMES {
+            let kind = [FixtureKind::Wall, FixtureKind::PointTargets, FixtureKind::NoiseFloor][(k + n) % 3];
+            let cube = fixtures::cube(g, kind);
+            w.push_frame(&cube, 0.1 * k as f64, &Isometry3::translation(0.4 * k as f64, 0.0, 0.0)).unwrap();
+            labels.push(label(g, n, k));
+        }
+        w.finish().unwrap();
+        write_labels(&d, &labels, &ValidMask::from_geometry(g)).unwrap();
+    }
+}
+
+struct Fixture {
+    _tmp: tempfile::TempDir,
+    data: PathBuf,
+    models: PathBuf,
+    onnx: bool,
+    root: PathBuf,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().to_path_buf();
+        let (models, geometry, onnx) = match test_models(&root) {
+            Some((m, g)) => (m, g, true),
+            None => (root.join("no-models"), PolarGeometry::compact(), false),
+        };
+        let data = root.join("data");
+        write_dataset(&data, &geometry);
+        Fixture { _tmp: tmp, data, models, onnx, root }
+    })
+}
+
+fn all_keys() -> Vec<String> {
+    let mut keys: Vec<String> = builtin_rows(Path::new("m")).iter().map(|r| r.key().to_string()).collect();
+    keys.push("oracle".into());
+    keys
+}
+
+const REPORT_FIELDS: [&str; 10] =
+    ["name", "iou_free", "iou_unfree", "miou", "mae_m", "frame_mae_var_m2", "frames", "ms_per_frame", "params", "gmacs"];
+
+fn distinct_colours(path: &Path) -> (u32, u32, usize) {
+    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
+    let colours: BTreeSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+    (img.width(), img.height(), colours.len())
+}
+
+#[test]
+fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_real() {
+    let f = fixture();
+    let out = f.root.join("thesis");
+    // A `--config` row replacing the built-in cfar-ism with windows that fit the tiny test
+    // geometry (R 12, D 8, A 10) as well as the compact one.
+    let config = f.root.join("estimators.json");
+    std::fs::write(
+        &config,
+        r#"{"rows": [{"name": "cfar-ism", "key": "cfar-ism", "kind": "cfar-ism", "params":
+            {"cfar2d": {"train_range": 3, "train_azimuth": 3, "rank": 20},
+             "doppler": {"train_each_side": 2, "rank": 3}}}]}"#,
+    )
+    .unwrap();
+    let options = CompareOptions {
+        config: Some(config),
+        data: Some(f.data.clone()),
+        out: out.clone(),
+        split: SplitKind::Thesis,
+        test_scenes: vec![6],
+        estimators: Some(all_keys()),
+        models: f.models.clone(),
+        progress: false,
+        print: false,
+        ..CompareOptions::default()
+    };
+    let outcome = compare::run(&options, &compare::default_registry()).unwrap();
+    let report = &outcome.report;
+    assert_eq!(report.split.train, vec![1]);
+    assert_eq!(report.split.validation, vec![2]);
+    assert_eq!(report.split.test, vec![6]);
+    let methods = report.methods.as_ref().unwrap();
+    for row in builtin_rows(&f.models).iter().chain(std::iter::once(&compare::oracle_row())) {
+        let scored = methods.iter().find(|m| m.name == row.name);
+        let skipped = report.skipped.iter().find(|s| s.name == row.name);
+        match (scored, skipped) {
+            (Some(m), None) => {
+                assert_eq!(m.frames, FRAMES, "{}", m.name);
+                for v in [m.iou_free, m.iou_unfree, m.miou, m.mae_m, m.frame_mae_var_m2, m.ms_per_frame] {
+                    assert!(v.is_finite(), "{}: {m:?}", m.name);
+                }
+                assert!((0.0..=1.0).contains(&m.miou), "{m:?}");
+            }
+            (None, Some(s)) => {
+                assert!(!s.reason.is_empty());
+                assert!(!f.onnx, "with the test models every row must run; `{}` skipped: {}", s.name, s.reason);
+                assert!(s.reason.contains("not found"), "{}: {}", s.name, s.reason);
+            }
+            other => panic!("row `{}` is neither scored nor skipped exactly once: {other:?}", row.name),
+        }
+    }
+    let n_onnx = methods.iter().filter(|m| m.name.contains("first-return") || m.name == "polarnet").count();
+    assert_eq!(n_onnx > 0, f.onnx);
+    let oracle = methods.iter().find(|m| m.name == "oracle").unwrap();
+    assert_eq!((oracle.miou, oracle.iou_free, oracle.iou_unfree, oracle.mae_m), (1.0, 1.0, 1.0, 0.0));
+    let no_hit = methods.iter().find(|m| m.name == "always-no-hit").unwrap();
+    assert!(no_hit.miou < 1.0 && no_hit.mae_m > 0.0, "{no_hit:?}");
+    // The column prior was refitted on scene 1 and written.
+    assert!(out.join("column_prior.json").is_file());
+
+    // report.json parses back, with exactly the stated fields per method.
+    let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let back: Report = serde_json::from_str(&text).unwrap();
+    assert_eq!(&back, report);
+    let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(raw["geometry"], report.geometry.as_str());
+    for key in ["train", "validation", "test"] {
+        assert!(raw["split"][key].is_array(), "split.{key}");
+    }
+    for m in raw["methods"].as_array().unwrap() {
+        let keys: BTreeSet<&str> = m.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        assert_eq!(keys, REPORT_FIELDS.into_iter().collect(), "{m}");
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("| oracle | 1.000 | 1.000 | 1.000 | 0.00 |"), "{md}");
+    assert!(md.contains("peak RSS"), "{md}");
+
+    // Pictures: the two curves and the chosen frames, big, colourful, with every row in the legend.
+    let names: Vec<&str> = methods.iter().map(|m| m.name.as_str()).collect();
+    assert!(outcome.pictures.len() >= 3, "{:?}", outcome.pictures);
+    for p in &outcome.pictures {
+        let (w, h, colours) = distinct_colours(&p.path);
+        assert_eq!((w, h), (p.width, p.height));
+        assert!(w >= 1000 && h >= 500, "{}: {w}×{h}", p.path.display());
+        assert!(colours >= names.len() + 3, "{}: only {colours} colours", p.path.display());
+        for n in &names {
+            assert!(p.legend.iter().any(|l| l.starts_with(n)), "{}: legend {:?} lacks {n}", p.path.display(), p.legend);
+        }
+    }
+    let panel = outcome.pictures.iter().find(|p| p.path.to_string_lossy().contains("frame_scene6")).unwrap();
+    assert!(panel.legend.iter().any(|l| l.contains("ground truth")) && panel.legend.iter().any(|l| l == "excluded sector"));
+    assert!(distinct_colours(&panel.path).2 >= 40, "the radar heat map has few colours");
+}
+
+#[test]
+fn evaluate_pred_on_the_labels_scores_perfectly_in_report_format() {
+    let f = fixture();
+    let scene = f.data.join("scene_6");
+    let reader = radar_ogm::dataset::SceneReader::open(&scene).unwrap();
+    let labels = reader.first_returns().unwrap();
+    let a = labels[0].azimuth_bins();
+    let rows: Vec<i16> = labels.iter().flat_map(|l| l.to_i16()).collect();
+    let pred = f.root.join("labels_as_pred.npy");
+    radar_ogm::npy::write(&pred, &ndarray::Array2::from_shape_vec((labels.len(), a), rows).unwrap()).unwrap();
+    let json = f.root.join("pred_report.json");
+    let status = Command::new(env!("CARGO_BIN_EXE_radar-ogm"))
+        .args(["evaluate", "--pred"])
+        .arg(&pred)
+        .arg("--scene")
+        .arg(&scene)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    let report: Report = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let m = &report.methods.as_ref().unwrap()[0];
+    assert_eq!((m.name.as_str(), m.frames), ("labels_as_pred", FRAMES));
+    assert_eq!((m.miou, m.mae_m), (1.0, 0.0));
+    assert_eq!(report.split.test, vec![6]);
+    // A prediction that is off scores worse, and a malformed one is refused with where.
+    let off: Vec<i16> = labels.iter().flat_map(|l| l.to_i16()).map(|b| (b / 2).max(0)).collect();
+    radar_ogm::npy::write(&pred, &ndarray::Array2::from_shape_vec((labels.len(), a), off).unwrap()).unwrap();
+    let worse = compare::score_prediction(&scene, &pred, None).unwrap();
+    assert!(worse.methods.unwrap()[0].mae_m > 0.0);
+    let bad = ndarray::Array2::from_elem((labels.len(), a), -3i16);
+    radar_ogm::npy::write(&pred, &bad).unwrap();
+    let err = compare::score_prediction(&scene, &pred, None).unwrap_err().to_string();
+    assert!(err.contains("frame 0, column 0") && err.contains("-3"), "{err}");
+}
+
+#[test]
+fn loso_has_one_block_per_scene_and_the_macro_row() {
+    let f = fixture();
+    let out = f.root.join("loso");
+    let status = Command::new(env!("CARGO_BIN_EXE_radar-ogm"))
+        .args(["compare", "--split", "loso", "--quiet", "--no-pictures", "--estimators", "always-no-hit,column-prior,oracle"])
+        .arg("--data")
+        .arg(&f.data)
+        .arg("--out")
+        .arg(&out)
+        .arg("--models")
+        .arg(&f.models)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&status.stdout);
+    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    assert!(stdout.contains("Macro mean ± std over 3 folds"), "{stdout}");
+    let report: Report = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert!(report.methods.is_none());
+    let folds = report.folds.unwrap();
+    assert_eq!(folds.iter().map(|f| f.test_scene).collect::<Vec<_>>(), SCENES.to_vec());
+    for fold in &folds {
+        assert_eq!(fold.methods.len(), 3, "fold {}", fold.test_scene);
+    }
+    let macro_rows = report.macro_.unwrap().methods;
+    let oracle = macro_rows.iter().find(|m| m.name == "oracle").unwrap();
+    assert_eq!((oracle.folds, oracle.miou_mean, oracle.miou_std, oracle.mae_m_mean), (3, 1.0, 0.0, 0.0));
+    let prior = macro_rows.iter().find(|m| m.name == "column-prior").unwrap();
+    let per_fold: Vec<f64> =
+        folds.iter().map(|f| f.methods.iter().find(|m| m.name == "column-prior").unwrap().mae_m).collect();
+    let mean = per_fold.iter().sum::<f64>() / 3.0;
+    let std = (per_fold.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    assert!((prior.mae_m_mean - mean).abs() < 1e-12 && (prior.mae_m_std - std).abs() < 1e-12);
+    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert!(raw["macro"]["methods"][0]["miou_mean"].is_number() && raw["macro"]["methods"][0]["miou_std"].is_number());
+}
+
+#[test]
+fn an_unknown_row_is_an_error_naming_the_known_ones() {
+    let f = fixture();
+    let options = CompareOptions {
+        data: Some(f.data.clone()),
+        out: f.root.join("unknown"),
+        estimators: Some(vec!["no-such-row".into()]),
+        progress: false,
+        print: false,
+        pictures: false,
+        ..CompareOptions::default()
+    };
+    let err = compare::run(&options, &compare::default_registry()).unwrap_err().to_string();
+    assert!(err.contains("no-such-row") && err.contains("cfar-ism") && err.contains("oracle"), "{err}");
+}
