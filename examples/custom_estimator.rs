@@ -33,9 +33,11 @@ impl OccupancyEstimator for ColumnThreshold {
         for azimuth_bin in 0..a {
             // Doppler max of every range bin of this column, then its median.
             self.column.clear();
-            self.column.extend((0..r).map(|range_bin| {
-                (0..d).map(|dop| cube[(range_bin * d + dop) * a + azimuth_bin]).fold(0.0, f32::max)
-            }));
+            self.column.extend(
+                (0..r).map(|range_bin| {
+                    (0..d).map(|dop| cube[(range_bin * d + dop) * a + azimuth_bin]).fold(0.0, f32::max)
+                }),
+            );
             let mut sorted = self.column.clone();
             sorted.sort_by(f32::total_cmp);
             let threshold = self.factor * sorted[r / 2];
@@ -51,7 +53,8 @@ impl OccupancyEstimator for ColumnThreshold {
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
-    let mut options = CompareOptions { out: PathBuf::from("out/custom_estimator"), frames: Some(60), ..Default::default() };
+    let mut options =
+        CompareOptions { out: PathBuf::from("out/custom_estimator"), frames: Some(60), ..Default::default() };
     while let Some(flag) = args.next() {
         let value = args.next().ok_or_else(|| anyhow::anyhow!("{flag} needs a value"))?;
         match flag.as_str() {
@@ -70,7 +73,8 @@ fn main() -> anyhow::Result<()> {
             if !(factor > 0.0) {
                 return Err(radar_ogm::Error::params("column-threshold.factor", "must be > 0"));
             }
-            Ok(Box::new(ColumnThreshold { geometry: geometry.clone(), factor, column: Vec::new() }) as Box<dyn OccupancyEstimator>)
+            Ok(Box::new(ColumnThreshold { geometry: geometry.clone(), factor, column: Vec::new() })
+                as Box<dyn OccupancyEstimator>)
         }),
     );
     // 2. A `--config` row file naming it; 3. compare it with built-in rows.
@@ -88,7 +92,8 @@ fn main() -> anyhow::Result<()> {
     let path = options.out.join("estimators.json");
     std::fs::write(&path, serde_json::to_string_pretty(&config)?)?;
     options.config = Some(path);
-    options.estimators = Some(["always-no-hit", "column-prior", "cfar-ism", "column-threshold"].map(String::from).to_vec());
+    options.estimators =
+        Some(["always-no-hit", "column-prior", "cfar-ism", "column-threshold"].map(String::from).to_vec());
     compare::run(&options, &registry)?;
     Ok(())
 }

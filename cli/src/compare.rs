@@ -237,14 +237,7 @@ impl RowSpec {
         self.key.as_deref().unwrap_or(&self.name)
     }
     fn new(key: &str, name: &str, kind: &str, params: serde_json::Value, models: Vec<PathBuf>) -> Self {
-        RowSpec {
-            name: name.into(),
-            key: Some(key.into()),
-            kind: kind.into(),
-            params,
-            shuffled_radar: false,
-            models,
-        }
+        RowSpec { name: name.into(), key: Some(key.into()), kind: kind.into(), params, shuffled_radar: false, models }
     }
 }
 
@@ -579,12 +572,14 @@ pub struct ShuffledRadar {
 impl ShuffledRadar {
     /// Wrap `inner`, feeding it `donor`'s cubes (geometry checked).
     pub fn new(name: impl Into<String>, inner: Box<dyn OccupancyEstimator>, donor: SceneReader) -> Result<Self> {
-        inner.geometry().check_same(
-            &format!("shuffled-radar donor `{}`", donor.dir().display()),
-            &donor.meta().geometry,
-        )?;
+        inner
+            .geometry()
+            .check_same(&format!("shuffled-radar donor `{}`", donor.dir().display()), &donor.meta().geometry)?;
         if donor.is_empty() {
-            return Err(CompareError::Data { dir: donor.dir().to_path_buf(), reason: "donor scene has no frame".into() });
+            return Err(CompareError::Data {
+                dir: donor.dir().to_path_buf(),
+                reason: "donor scene has no frame".into(),
+            });
         }
         let cube = RdaCube::zeros(inner.geometry());
         Ok(ShuffledRadar { name: name.into(), inner, donor, cube, seen: 0 })
@@ -732,7 +727,12 @@ fn bar(options: &CompareOptions, total: usize, message: String) -> ProgressBar {
     bar
 }
 
-fn build(ctx: &Context<'_>, row: &RowSpec, scene: usize, prior: Option<&ColumnPrior>) -> Result<Box<dyn OccupancyEstimator>> {
+fn build(
+    ctx: &Context<'_>,
+    row: &RowSpec,
+    scene: usize,
+    prior: Option<&ColumnPrior>,
+) -> Result<Box<dyn OccupancyEstimator>> {
     let g = &ctx.geometry;
     let mut estimator: Box<dyn OccupancyEstimator> = if row.kind == COLUMN_PRIOR && row.params.is_null() {
         match prior {
@@ -811,7 +811,11 @@ fn run_fold(ctx: &Context<'_>, plan: &FoldPlan, rows: &[RowSpec], keep_pictures:
             result.skipped.push(SkippedRow { name: row.name.clone(), reason });
             continue;
         }
-        if row.kind == COLUMN_PRIOR && row.params.is_null() && prior.is_none() && matches!(plan.prior, PriorSource::Fit(_)) {
+        if row.kind == COLUMN_PRIOR
+            && row.params.is_null()
+            && prior.is_none()
+            && matches!(plan.prior, PriorSource::Fit(_))
+        {
             result.skipped.push(SkippedRow {
                 name: row.name.clone(),
                 reason: "no labelled training scene to fit the column prior on".into(),
@@ -846,19 +850,21 @@ fn run_fold(ctx: &Context<'_>, plan: &FoldPlan, rows: &[RowSpec], keep_pictures:
             let progress = bar(ctx.options, n, format!("{} on scene_{scene}", row.name));
             let mut kept = BTreeMap::new();
             let mut targets = BTreeMap::new();
-            let report = Pipeline::new(&mut *estimator, &mut labels).options(options).run_with(&mut reader, |event| {
-                progress.set_position(event.done as u64);
-                match &event.outcome {
-                    FrameOutcome::Processed { estimate, target, .. } if chosen.contains(&event.index) => {
-                        kept.insert((scene, event.index), estimate.first_return.clone());
-                        targets.insert((scene, event.index), (*target).clone());
+            let report =
+                Pipeline::new(&mut *estimator, &mut labels).options(options).run_with(&mut reader, |event| {
+                    progress.set_position(event.done as u64);
+                    match &event.outcome {
+                        FrameOutcome::Processed { estimate, target, .. } if chosen.contains(&event.index) => {
+                            kept.insert((scene, event.index), estimate.first_return.clone());
+                            targets.insert((scene, event.index), (*target).clone());
+                        }
+                        FrameOutcome::Skipped { reason, .. } => {
+                            progress
+                                .println(format!("{} scene_{scene} frame {} skipped: {reason}", row.name, event.index));
+                        }
+                        _ => {}
                     }
-                    FrameOutcome::Skipped { reason, .. } => {
-                        progress.println(format!("{} scene_{scene} frame {} skipped: {reason}", row.name, event.index));
-                    }
-                    _ => {}
-                }
-            })?;
+                })?;
             progress.finish_and_clear();
             if report.frames.is_empty() {
                 skipped = Some(format!("no frame of scene_{scene} reached the metrics: {}", report.skip_summary()));
@@ -902,7 +908,8 @@ pub fn macro_rows(folds: &[Fold]) -> Vec<MacroRow> {
     names
         .into_iter()
         .map(|name| {
-            let rows: Vec<&MethodRow> = folds.iter().flat_map(|f| f.methods.iter().filter(|m| m.name == name)).collect();
+            let rows: Vec<&MethodRow> =
+                folds.iter().flat_map(|f| f.methods.iter().filter(|m| m.name == name)).collect();
             let ms = |f: fn(&MethodRow) -> f64| mean_std(&rows.iter().map(|r| f(r)).collect::<Vec<_>>());
             let (iou_free_mean, iou_free_std) = ms(|r| r.iou_free);
             let (iou_unfree_mean, iou_unfree_std) = ms(|r| r.iou_unfree);
@@ -1054,7 +1061,9 @@ fn pictures(ctx: &Context<'_>, fold: &FoldResult) -> Result<Vec<PlotInfo>> {
         let methods: Vec<Frontier> = fold
             .rows
             .iter()
-            .filter_map(|r| r.chosen.get(&(scene, index)).map(|fr| Frontier { name: r.row.name.clone(), first_return: fr.clone() }))
+            .filter_map(|r| {
+                r.chosen.get(&(scene, index)).map(|fr| Frontier { name: r.row.name.clone(), first_return: fr.clone() })
+            })
             .collect();
         let panels = plot::FramePanels {
             geometry: &ctx.geometry,
@@ -1068,10 +1077,19 @@ fn pictures(ctx: &Context<'_>, fold: &FoldResult) -> Result<Vec<PlotInfo>> {
     Ok(infos)
 }
 
-fn report_md(options: &CompareOptions, report: &Report, tables: &str, pictures: &[PlotInfo], donor_note: &str) -> String {
+fn report_md(
+    options: &CompareOptions,
+    report: &Report,
+    tables: &str,
+    pictures: &[PlotInfo],
+    donor_note: &str,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# radar-ogm comparison\n");
-    let data = options.data.as_ref().map_or(format!("{MAIN_JOB_DATA} (generated by the main job)"), |d| d.display().to_string());
+    let data = options
+        .data
+        .as_ref()
+        .map_or(format!("{MAIN_JOB_DATA} (generated by the main job)"), |d| d.display().to_string());
     let _ = writeln!(
         s,
         "Geometry `{}`, data `{}`, split {:?}: train {:?}, validation {:?}, test {:?}. Metrics on the valid mask \
@@ -1107,10 +1125,11 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
         None => RowConfig::default(),
     };
     let rows = select_rows(builtin_rows(&options.models), &config, options.estimators.as_deref())?;
-    let first = *dataset.scenes.keys().next().ok_or_else(|| CompareError::Data {
-        dir: dataset.dir.clone(),
-        reason: "no scene".into(),
-    })?;
+    let first = *dataset
+        .scenes
+        .keys()
+        .next()
+        .ok_or_else(|| CompareError::Data { dir: dataset.dir.clone(), reason: "no scene".into() })?;
     let geometry = SceneReader::open(dataset.scene(first)?)?.meta().geometry.clone();
     let ctx = Context { dataset: &dataset, registry, options, geometry: geometry.clone() };
 
@@ -1182,18 +1201,22 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
             .test
             .iter()
             .map(|&t| match dataset.donor(t) {
-                Some(d) => format!("The shuffled-radar row of scene {t} is fed the cubes of scene {d}, frame for frame."),
+                Some(d) => {
+                    format!("The shuffled-radar row of scene {t} is fed the cubes of scene {d}, frame for frame.")
+                }
                 None => format!("Scene {t} has no donor scene for the shuffled-radar row."),
             })
             .collect::<Vec<_>>()
             .join(" "),
-        SplitKind::Loso => "Each fold's shuffled-radar row is fed the cubes of the validation scene 2 (scene 3 for the fold \
+        SplitKind::Loso => {
+            "Each fold's shuffled-radar row is fed the cubes of the validation scene 2 (scene 3 for the fold \
                             of scene 2). The learned rows use the shipped models in every fold; they were trained on \
                             the thesis split, so only their scene-6 fold is truly held out. The column prior is \
                             refitted per fold."
-            .into(),
+                .into()
+        }
     };
-    let (report, mut tables) = match options.split {
+    let (report, tables) = match options.split {
         SplitKind::Thesis => {
             let tables = format!(
                 "## Accuracy\n\n{}\n## Efficiency\n\n{}",
@@ -1212,7 +1235,8 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
         }
         SplitKind::Loso => {
             let macro_rows = macro_rows(&folds);
-            let mut tables = format!("## Macro mean ± std over {} folds\n\n{}\n", folds.len(), macro_table(&macro_rows));
+            let mut tables =
+                format!("## Macro mean ± std over {} folds\n\n{}\n", folds.len(), macro_table(&macro_rows));
             for f in &folds {
                 let _ = write!(tables, "## Fold: test scene {}\n\n{}\n", f.test_scene, accuracy_table(&f.methods, &[]));
             }
@@ -1241,14 +1265,14 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
         println!("{tables}");
     }
     let json_path = options.out.join("report.json");
-    let json = serde_json::to_string_pretty(&report).map_err(|source| CompareError::Json { what: "report.json".into(), source })?;
+    let json = serde_json::to_string_pretty(&report)
+        .map_err(|source| CompareError::Json { what: "report.json".into(), source })?;
     std::fs::write(&json_path, json + "\n").map_err(io_err(&json_path))?;
     let md_path = options.out.join("report.md");
     std::fs::write(&md_path, report_md(options, &report, &tables, &pics, &donor_note)).map_err(io_err(&md_path))?;
     if options.print {
         println!("report: {} and {}", json_path.display(), md_path.display());
     }
-    tables.shrink_to_fit();
     let per_frame = fold0.rows.iter().map(|r| (r.row.name.clone(), r.frames.clone())).collect();
     Ok(Outcome { report, efficiency, tables, pictures: pics, per_frame })
 }
@@ -1291,7 +1315,12 @@ impl Replay {
         };
         let (r, a) = geometry.grid_shape();
         if values.ncols() != a {
-            return Err(radar_ogm::Error::shape(format!("{}", path.display()), format!("(T, {a})"), format!("{:?}", values.dim())).into());
+            return Err(radar_ogm::Error::shape(
+                format!("{}", path.display()),
+                format!("(T, {a})"),
+                format!("{:?}", values.dim()),
+            )
+            .into());
         }
         let mut out = Vec::with_capacity(values.nrows());
         for (t, row) in values.outer_iter().enumerate() {

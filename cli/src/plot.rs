@@ -147,14 +147,21 @@ fn render_png(
     let image = image::RgbImage::from_raw(size.0, size.1, buffer)
         .ok_or_else(|| PlotError::Write { path: path.to_path_buf(), message: "buffer size".into() })?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| PlotError::Write { path: path.to_path_buf(), message: e.to_string() })?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| PlotError::Write { path: path.to_path_buf(), message: e.to_string() })?;
     }
     image.save(path).map_err(|e| PlotError::Write { path: path.to_path_buf(), message: e.to_string() })
 }
 
 /// Per-frame curves of every method (thin) with their `window`-frame moving average (thick),
 /// e.g. mIoU or MAE against the frame index.
-pub fn curves(path: &Path, title: &str, y_label: &str, series: &[Series], window: usize) -> Result<PlotInfo, PlotError> {
+pub fn curves(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    series: &[Series],
+    window: usize,
+) -> Result<PlotInfo, PlotError> {
     let size = (1200, 600);
     let all = series.iter().flat_map(|s| s.points.iter());
     let (mut x_max, mut y_min, mut y_max) = (1usize, f64::INFINITY, f64::NEG_INFINITY);
@@ -191,7 +198,9 @@ pub fn curves(path: &Path, title: &str, y_label: &str, series: &[Series], window
             let c = colour(i);
             let pts: Vec<(f64, f64)> =
                 s.points.iter().filter(|p| p.1.is_finite()).map(|&(x, y)| (x as f64, y)).collect();
-            chart.draw_series(LineSeries::new(pts.iter().copied(), c.mix(0.3).stroke_width(1))).map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), c.mix(0.3).stroke_width(1)))
+                .map_err(|e| e.to_string())?;
             let values: Vec<f64> = pts.iter().map(|p| p.1).collect();
             let avg = moving_average(&values, window);
             chart
@@ -276,13 +285,20 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
     let g = panels.geometry;
     let (r, a) = g.grid_shape();
     if panels.radar_db.dim() != (r, a) || panels.target.azimuth_bins() != a {
-        return Err(PlotError::Input { path: path.to_path_buf(), reason: format!("inputs are not (R, A) = ({r}, {a})") });
+        return Err(PlotError::Input {
+            path: path.to_path_buf(),
+            reason: format!("inputs are not (R, A) = ({r}, {a})"),
+        });
     }
     if let Some(m) = panels.methods.iter().find(|m| m.first_return.azimuth_bins() != a) {
-        return Err(PlotError::Input { path: path.to_path_buf(), reason: format!("`{}` has no A = {a} columns", m.name) });
+        return Err(PlotError::Input {
+            path: path.to_path_buf(),
+            reason: format!("`{}` has no A = {a} columns", m.name),
+        });
     }
     let size = (1950, 720);
-    let mut legend = vec!["ground truth (LiDAR) frontier".to_string(), "ground-truth free".into(), "excluded sector".into()];
+    let mut legend =
+        vec!["ground truth (LiDAR) frontier".to_string(), "ground-truth free".into(), "excluded sector".into()];
     legend.extend(panels.methods.iter().map(|m| m.name.clone()));
     let (rmin, rmax) = (near_edge(g), far_edge(g));
     let (az_lo, az_hi) = (azimuth_edges_deg(g, a - 1).0, azimuth_edges_deg(g, 0).1);
@@ -303,7 +319,10 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
             if db_min.is_finite() { ((db_max - 40.0).max(db_min), db_max.max(db_min + 1e-3)) } else { (0.0, 1.0) };
         {
             let mut chart = ChartBuilder::on(&areas[0])
-                .caption(format!("radar input, Doppler max (dB, {:.0}…{:.0}) — {}", db_lo, db_hi, panels.title), (FONT, 17))
+                .caption(
+                    format!("radar input, Doppler max (dB, {:.0}…{:.0}) — {}", db_lo, db_hi, panels.title),
+                    (FONT, 17),
+                )
                 .margin(10)
                 .x_label_area_size(45)
                 .y_label_area_size(55)
@@ -374,21 +393,25 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
                 .label(legend[2].clone())
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 24, y + 6)], excluded_colour.filled()));
             let polar_points = |fr: &FirstReturn| -> Vec<Vec<(f64, f64)>> {
-                split_valid_runs(&columns_valid, |col| (-g.azimuth_centres()[col].to_degrees(), frontier_range(g, fr.bins()[col])))
+                split_valid_runs(&columns_valid, |col| {
+                    (-g.azimuth_centres()[col].to_degrees(), frontier_range(g, fr.bins()[col]))
+                })
             };
             for (i, m) in panels.methods.iter().enumerate() {
                 let c = colour(i);
                 for (k, run) in polar_points(&m.first_return).into_iter().enumerate() {
                     let s = chart.draw_series(LineSeries::new(run, c.stroke_width(2))).map_err(|e| e.to_string())?;
                     if k == 0 {
-                        s.label(m.name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
+                        s.label(m.name.clone())
+                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)));
                     }
                 }
             }
             for (k, run) in polar_points(panels.target).into_iter().enumerate() {
                 let s = chart.draw_series(LineSeries::new(run, BLACK.stroke_width(3))).map_err(|e| e.to_string())?;
                 if k == 0 {
-                    s.label(legend[0].clone()).legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
+                    s.label(legend[0].clone())
+                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(3)));
                 }
             }
             chart
@@ -430,19 +453,27 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
             for col in 0..a {
                 let (lo, hi) = azimuth_edges_deg(g, col);
                 if !columns_valid[col] {
-                    excluded.push(Polygon::new(vec![bev(lo, rmin), bev(lo, rmax), bev(hi, rmax), bev(hi, rmin)], excluded_colour.filled()));
+                    excluded.push(Polygon::new(
+                        vec![bev(lo, rmin), bev(lo, rmax), bev(hi, rmax), bev(hi, rmin)],
+                        excluded_colour.filled(),
+                    ));
                     continue;
                 }
                 let bin = panels.target.bins()[col];
                 let top = if bin >= r { rmax } else { g.range_of(bin) - 0.5 * g.range_bin_m() };
                 if top > rmin {
-                    free.push(Polygon::new(vec![bev(lo, rmin), bev(lo, top), bev(hi, top), bev(hi, rmin)], free_colour.filled()));
+                    free.push(Polygon::new(
+                        vec![bev(lo, rmin), bev(lo, top), bev(hi, top), bev(hi, rmin)],
+                        free_colour.filled(),
+                    ));
                 }
             }
             chart.draw_series(free).map_err(|e| e.to_string())?;
             chart.draw_series(excluded).map_err(|e| e.to_string())?;
             let bev_points = |fr: &FirstReturn| -> Vec<Vec<(f64, f64)>> {
-                split_valid_runs(&columns_valid, |col| bev(g.azimuth_centres()[col].to_degrees(), frontier_range(g, fr.bins()[col])))
+                split_valid_runs(&columns_valid, |col| {
+                    bev(g.azimuth_centres()[col].to_degrees(), frontier_range(g, fr.bins()[col]))
+                })
             };
             for (i, m) in panels.methods.iter().enumerate() {
                 let c = colour(i);
@@ -453,7 +484,9 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
             for run in bev_points(panels.target) {
                 chart.draw_series(LineSeries::new(run, BLACK.stroke_width(3))).map_err(|e| e.to_string())?;
             }
-            chart.draw_series(std::iter::once(TriangleMarker::new((0.0, 0.0), 8, RED.filled()))).map_err(|e| e.to_string())?;
+            chart
+                .draw_series(std::iter::once(TriangleMarker::new((0.0, 0.0), 8, RED.filled())))
+                .map_err(|e| e.to_string())?;
         }
         Ok(())
     })?;

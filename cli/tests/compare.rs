@@ -129,8 +129,18 @@ fn all_keys() -> Vec<String> {
     keys
 }
 
-const REPORT_FIELDS: [&str; 10] =
-    ["name", "iou_free", "iou_unfree", "miou", "mae_m", "frame_mae_var_m2", "frames", "ms_per_frame", "params", "gmacs"];
+const REPORT_FIELDS: [&str; 10] = [
+    "name",
+    "iou_free",
+    "iou_unfree",
+    "miou",
+    "mae_m",
+    "frame_mae_var_m2",
+    "frames",
+    "ms_per_frame",
+    "params",
+    "gmacs",
+];
 
 fn distinct_colours(path: &Path) -> (u32, u32, usize) {
     let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
@@ -228,7 +238,9 @@ fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_re
         }
     }
     let panel = outcome.pictures.iter().find(|p| p.path.to_string_lossy().contains("frame_scene6")).unwrap();
-    assert!(panel.legend.iter().any(|l| l.contains("ground truth")) && panel.legend.iter().any(|l| l == "excluded sector"));
+    assert!(
+        panel.legend.iter().any(|l| l.contains("ground truth")) && panel.legend.iter().any(|l| l == "excluded sector")
+    );
     assert!(distinct_colours(&panel.path).2 >= 40, "the radar heat map has few colours");
 }
 
@@ -274,7 +286,15 @@ fn loso_has_one_block_per_scene_and_the_macro_row() {
     let f = fixture();
     let out = f.root.join("loso");
     let status = Command::new(env!("CARGO_BIN_EXE_radar-ogm"))
-        .args(["compare", "--split", "loso", "--quiet", "--no-pictures", "--estimators", "always-no-hit,column-prior,oracle"])
+        .args([
+            "compare",
+            "--split",
+            "loso",
+            "--quiet",
+            "--no-pictures",
+            "--estimators",
+            "always-no-hit,column-prior,oracle",
+        ])
         .arg("--data")
         .arg(&f.data)
         .arg("--out")
@@ -302,7 +322,8 @@ fn loso_has_one_block_per_scene_and_the_macro_row() {
     let mean = per_fold.iter().sum::<f64>() / 3.0;
     let std = (per_fold.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
     assert!((prior.mae_m_mean - mean).abs() < 1e-12 && (prior.mae_m_std - std).abs() < 1e-12);
-    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let raw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert!(raw["macro"]["methods"][0]["miou_mean"].is_number() && raw["macro"]["methods"][0]["miou_std"].is_number());
 }
 

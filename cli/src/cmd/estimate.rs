@@ -79,7 +79,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let k = frame.index;
         let cube = match &frame.radar {
             radar_ogm::RadarData::Cube(c) => c,
-            radar_ogm::RadarData::Adc(_) => anyhow::bail!("frame {k} of {} holds ADC samples, not a cube", args.scene.display()),
+            radar_ogm::RadarData::Adc(_) => {
+                anyhow::bail!("frame {k} of {} holds ADC samples, not a cube", args.scene.display())
+            }
         };
         let mut input = EstimatorInput::new(cube, frame.timestamp).with_extrinsic(extrinsic);
         if let Ok(pose) = reader.odometry().pose_at(frame.timestamp) {
@@ -93,7 +95,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let mut grid = ros.render(&estimate.grid)?;
             grid.stamp_s = frame.timestamp;
             let path = args.out.join("ros").join(format!("{k:06}.json"));
-            std::fs::write(&path, serde_json::to_string(&grid)?).with_context(|| format!("writing {}", path.display()))?;
+            std::fs::write(&path, serde_json::to_string(&grid)?)
+                .with_context(|| format!("writing {}", path.display()))?;
         }
         if let Some(bev) = &bev {
             let grid = bev.render(&estimate.grid)?;
@@ -117,6 +120,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let array = ndarray::Array2::from_shape_vec((rows.len() / a, a), rows)?;
     let path = args.out.join("first_return.npy");
     radar_ogm::npy::write(&path, &array).with_context(|| format!("writing {}", path.display()))?;
-    println!("{} frames of {} by `{}` written to {}", array.nrows(), args.scene.display(), estimator.name(), path.display());
+    println!(
+        "{} frames of {} by `{}` written to {}",
+        array.nrows(),
+        args.scene.display(),
+        estimator.name(),
+        path.display()
+    );
     Ok(())
 }

@@ -147,7 +147,8 @@ impl ColumnPrior {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| radar_ogm::Error::Io { path: dir.to_path_buf(), source })?;
         }
-        std::fs::write(path, text + "\n").map_err(|source| radar_ogm::Error::Io { path: path.to_path_buf(), source })?;
+        std::fs::write(path, text + "\n")
+            .map_err(|source| radar_ogm::Error::Io { path: path.to_path_buf(), source })?;
         Ok(())
     }
 }

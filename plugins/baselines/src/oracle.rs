@@ -96,11 +96,10 @@ impl Oracle {
 
     fn label_at(&self, timestamp: f64) -> Result<&FirstReturn> {
         let i = self.timestamps.partition_point(|&t| t < timestamp);
-        let best = [i.checked_sub(1), Some(i)]
-            .into_iter()
-            .flatten()
-            .filter(|&k| k < self.timestamps.len())
-            .min_by(|&x, &y| (self.timestamps[x] - timestamp).abs().total_cmp(&(self.timestamps[y] - timestamp).abs()));
+        let best =
+            [i.checked_sub(1), Some(i)].into_iter().flatten().filter(|&k| k < self.timestamps.len()).min_by(
+                |&x, &y| (self.timestamps[x] - timestamp).abs().total_cmp(&(self.timestamps[y] - timestamp).abs()),
+            );
         match best {
             Some(k) if (self.timestamps[k] - timestamp).abs() <= self.tolerance_s => Ok(&self.labels[k]),
             _ => Err(BaselinesError::NoLabel { scene: self.scene.clone(), timestamp, frames: self.labels.len() }),

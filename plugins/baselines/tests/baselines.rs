@@ -5,8 +5,8 @@ use radar_ogm::render::polar::render_hard;
 use radar_ogm::testkit::{check_estimator_with, fixtures, ConformanceOptions};
 use radar_ogm::{EstimatorConfig, EstimatorInput, EstimatorRegistry, FirstReturn, OccupancyEstimator, PolarGeometry};
 use radar_ogm_baselines::{
-    always_no_hit, fit_column_prior, AlwaysNoHit, BaselinesError, ColumnPrior, ColumnPriorEstimator,
-    ColumnPriorParams, Oracle,
+    always_no_hit, fit_column_prior, AlwaysNoHit, BaselinesError, ColumnPrior, ColumnPriorEstimator, ColumnPriorParams,
+    Oracle,
 };
 
 fn strict() -> ConformanceOptions {
