@@ -22,7 +22,7 @@ fn required() -> bool {
     std::env::var_os("RADAR_OGM_PYTHON").is_some_and(|v| !v.is_empty())
 }
 
-fn skip(what: &str) {
+pub fn skip(what: &str) {
     assert!(!required(), "RADAR_OGM_PYTHON is set, so this test must run, but {what}");
     // Written to the stderr handle, not through `eprintln!`, so libtest's capture of passing
     // tests does not hide it.
@@ -75,6 +75,18 @@ fn export() -> Result<PathBuf, String> {
 }
 
 static MODELS: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+
+/// The directory of exported test models, or `None` (after a loud skip message) when Python or
+/// ONNX Runtime is unavailable and the tests are not required.
+pub fn runtime_available() -> bool {
+    match radar_ogm_onnx::runtime::environment() {
+        Ok(_) => true,
+        Err(e) => {
+            skip(&format!("ONNX Runtime is not available: {e}"));
+            false
+        }
+    }
+}
 
 /// The directory of exported test models, or `None` (after a loud skip message) when Python or
 /// ONNX Runtime is unavailable and the tests are not required.

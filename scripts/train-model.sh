@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Reproduces one shipped model of models/ from scratch on a CPU machine:
+#
+#   ./scripts/train-model.sh first_return | first_return_doppler_max | polarnet | temporal
+#
+# 1. the Python environment (.venv, scripts/setup-python.sh) and the release CLI;
+# 2. the compact training dataset in data/sim if it is not there: 7 scenes × 500 frames, seed 0,
+#    LiDAR labels (`radar-ogm simulate --scenes 7 --frames 500 --seed 0`; ≈ 15 min and 9.7 GB on
+#    2 cores) — the data every shipped model was trained on;
+# 3. the training run of training/configs/<config>.json into runs/<name>/, exporting
+#    models/<name>.onnx (+ .card.json and parity fixtures) from the best validation checkpoint;
+# 4. the test-scene table with the two controls (no-radar prior, shuffled radar) into
+#    models/<name>.eval.json.
+# `temporal` starts from runs/first_return/best.pt (trained first if absent). A run that stops
+# can be continued with RESUME=1.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+name=${1:?usage: scripts/train-model.sh first_return|first_return_doppler_max|polarnet|temporal}
+case "$name" in
+  first_return) config=first_return ;;
+  first_return_doppler_max) config=first_return_doppler_max ;;
+  polarnet) config=polarnet ;;
+  temporal) config=temporal ;;
+  *) echo "unknown model '$name' (first_return, first_return_doppler_max, polarnet, temporal)" >&2; exit 2 ;;
+esac
+./scripts/setup-python.sh
+cargo build --release -p radar-ogm-cli
+if [ ! -f data/sim/scene_7/first_return.npy ]; then
+  target/release/radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --out data/sim
+fi
+extra=()
+if [ "$name" = temporal ]; then
+  [ -f runs/first_return/best.pt ] || "$0" first_return
+  extra+=(--init-from runs/first_return/best.pt)
+fi
+[ "${RESUME:-0}" = 1 ] && extra+=(--resume)
+mkdir -p runs models
+.venv/bin/python -m radar_ogm_train.train --config "training/configs/$config.json" --data data/sim \
+  --out "runs/$name" --export-dir models --export-name "$name" "${extra[@]}"
+ckpt="runs/$name/best.pt"
+.venv/bin/python -m radar_ogm_train.evaluate --checkpoint "$ckpt" --data data/sim --split test --out "models/$name.eval.json"
