@@ -53,7 +53,6 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use radar_ogm::dataset::SceneReader;
@@ -75,7 +74,7 @@ pub const THESIS_VALIDATION: usize = 2;
 /// The thesis split's test scene.
 pub const THESIS_TEST: usize = 6;
 /// Frames of the main job's test scene (fits the ≤ 10 min budget on 2 cores, README).
-pub const MAIN_JOB_FRAMES: usize = 300;
+pub const MAIN_JOB_FRAMES: usize = 200;
 /// Where the main job caches its generated scenes.
 pub const MAIN_JOB_DATA: &str = "data/main-job";
 /// Moving-average window of the per-frame curves, frames (thesis Figs. 4.1–4.2).

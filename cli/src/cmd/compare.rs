@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long, default_value = "models")]
     pub models: PathBuf,
     /// At most this many frames per test scene (main job: also the generated length, default
-    /// 300).
+    /// 200).
     #[arg(long)]
     pub frames: Option<usize>,
     /// No pictures.
