@@ -15,8 +15,7 @@ use std::sync::OnceLock;
 
 use nalgebra::Isometry3;
 use radar_ogm::dataset::{write_labels, SceneMeta, SceneWriter};
-use radar_ogm::testkit::fixtures::{self, FixtureKind};
-use radar_ogm::{FirstReturn, PolarGeometry, ValidMask};
+use radar_ogm::{FirstReturn, PolarGeometry, RdaCube, ValidMask};
 use radar_ogm_cli::compare::{self, builtin_rows, CompareOptions, Report, SplitKind};
 
 const FRAMES: usize = 8;
@@ -76,12 +75,36 @@ fn test_models(root: &Path) -> Option<(PathBuf, PolarGeometry)> {
     Some((models, serde_json::from_str(&text).unwrap()))
 }
 
-/// Label of frame k of scene n: the wall fixture's first return, shifted by (k + n) mod 3 bins.
+/// Label of frame k of scene n: per column a range bin on a smooth curve (every seventh column
+/// no-hit), shifted by (k + n) mod 3 bins.
 fn label(g: &PolarGeometry, n: usize, k: usize) -> FirstReturn {
-    let wall = fixtures::wall_first_return(g);
-    let r = g.range_bins();
-    let bins = wall.bins().iter().map(|&b| if b >= r { r } else { (b + (k + n) % 3).min(r - 1) }).collect();
+    let (r, a) = g.grid_shape();
+    let bins = (0..a)
+        .map(|c| {
+            if c % 7 == 3 {
+                return r;
+            }
+            let base = (r as f64 * (0.3 + 0.4 * (0.5 + 0.5 * (c as f64 * 0.4).sin()))) as usize;
+            (base + (k + n) % 3).min(r - 1)
+        })
+        .collect();
     FirstReturn::new(bins, r).unwrap()
+}
+
+/// A deterministic cube: a pseudo-random noise floor and, on frames where `strong`, a strong
+/// return at the label's range in the zero-Doppler bin.
+fn cube(g: &PolarGeometry, label: &FirstReturn, seed: u64, strong: bool) -> RdaCube {
+    let (r, d, a) = g.cube_shape();
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let data = ndarray::Array3::from_shape_fn((r, d, a), |(ri, di, ai)| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let noise = (state >> 40) as f32 / (1u64 << 24) as f32;
+        let hit = strong && di == d / 2 && label.bins()[ai] == ri;
+        noise + if hit { 30.0 } else { 0.0 }
+    });
+    RdaCube::from_array(data, g).unwrap()
 }
 
 fn write_dataset(dir: &Path, g: &PolarGeometry) {
@@ -90,10 +113,10 @@ fn write_dataset(dir: &Path, g: &PolarGeometry) {
         let mut w = SceneWriter::create(&d, SceneMeta::new(format!("scene_{n}"), g.clone(), FRAMES)).unwrap();
         let mut labels = Vec::new();
         for k in 0..FRAMES {
-            let kind = [FixtureKind::Wall, FixtureKind::PointTargets, FixtureKind::NoiseFloor][(k + n) % 3];
-            let cube = fixtures::cube(g, kind);
-            w.push_frame(&cube, 0.1 * k as f64, &Isometry3::translation(0.4 * k as f64, 0.0, 0.0)).unwrap();
-            labels.push(label(g, n, k));
+            let l = label(g, n, k);
+            let c = cube(g, &l, (n * 100 + k) as u64, (k + n) % 3 != 0);
+            w.push_frame(&c, 0.1 * k as f64, &Isometry3::translation(0.4 * k as f64, 0.0, 0.0)).unwrap();
+            labels.push(l);
         }
         w.finish().unwrap();
         write_labels(&d, &labels, &ValidMask::from_geometry(g)).unwrap();
