@@ -10,7 +10,7 @@
 # 3. the training run of training/configs/<config>.json into runs/<name>/, exporting
 #    models/<name>.onnx (+ .card.json and parity fixtures) from the best validation checkpoint;
 # 4. the test-scene table with the two controls (no-radar prior, shuffled radar) into
-#    models/<name>.eval.json.
+#    models/<name>.eval.json, merged into the model card with the dataset command.
 # `temporal` starts from runs/first_return/best.pt (trained first if absent). A run that stops
 # can be continued with RESUME=1.
 set -euo pipefail
@@ -39,3 +39,9 @@ mkdir -p runs models
   --out "runs/$name" --export-dir models --export-name "$name" "${extra[@]}"
 ckpt="runs/$name/best.pt"
 .venv/bin/python -m radar_ogm_train.evaluate --checkpoint "$ckpt" --data data/sim --split test --out "models/$name.eval.json"
+if [ "$name" = temporal ]; then cards=(models/temporal_encoder.card.json models/temporal_fusion_head.card.json); else cards=("models/$name.card.json"); fi
+for card in "${cards[@]}"; do
+  .venv/bin/python -m radar_ogm_train.card "$card" "models/$name.eval.json" \
+    --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --out data/sim" \
+    --reproduce "scripts/train-model.sh $name"
+done

@@ -1,0 +1,48 @@
+"""Complete a shipped model's card (`models/NAME.card.json`) with what the training run does not
+know: how its dataset was generated, the one command that reproduces it, and the test-scene
+table with the two controls from `radar_ogm_train.evaluate` (`models/NAME.eval.json`).
+
+    python -m radar_ogm_train.card models/first_return.card.json models/first_return.eval.json \
+        --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --out data/sim" \
+        --reproduce "scripts/train-model.sh first_return"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: str) -> dict:
+    card = json.loads(card_path.read_text())
+    ev = json.loads(eval_path.read_text())
+    card.setdefault("training", {})["dataset_command"] = dataset_command
+    card["training"]["reproduce"] = reproduce
+    rows = ev["rows"]
+    keep = ("iou_free", "iou_unfree", "miou", "mae_m", "mae_var_m2", "frames")
+    card["test_controls"] = {
+        "evaluated": ev.get("evaluated"),
+        "split": ev.get("split"),
+        **{name: {k: row[k] for k in keep if k in row} for name, row in rows.items()},
+        "notes": "model: the exported checkpoint on the test scene; shuffled_input: the same model fed "
+                 "the cube of a frame of the first training scene instead (frame k gets frame k mod n); "
+                 "prior: the no-radar per-column median first return of the training scenes.",
+    }
+    card_path.write_text(json.dumps(card, indent=2))
+    return card
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("card")
+    ap.add_argument("eval")
+    ap.add_argument("--dataset-command", required=True)
+    ap.add_argument("--reproduce", required=True)
+    a = ap.parse_args(argv)
+    complete(Path(a.card), Path(a.eval), a.dataset_command, a.reproduce)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
