@@ -234,7 +234,19 @@ fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_re
     // report.json parses back, with exactly the stated fields per method.
     let text = std::fs::read_to_string(out.join("report.json")).unwrap();
     let back: Report = serde_json::from_str(&text).unwrap();
-    assert_eq!(&back, report);
+    // Equal up to serde_json's last-digit float parsing.
+    assert_eq!((&back.geometry, &back.split, &back.skipped), (&report.geometry, &report.split, &report.skipped));
+    let back_methods = back.methods.as_ref().unwrap();
+    assert_eq!(back_methods.len(), methods.len());
+    for (b, m) in back_methods.iter().zip(methods) {
+        assert_eq!((&b.name, b.frames, b.params), (&m.name, m.frames, m.params));
+        for (x, y) in [(b.miou, m.miou), (b.iou_free, m.iou_free), (b.iou_unfree, m.iou_unfree), (b.mae_m, m.mae_m)]
+            .into_iter()
+            .chain([(b.frame_mae_var_m2, m.frame_mae_var_m2), (b.ms_per_frame, m.ms_per_frame)])
+        {
+            assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{}: {x} vs {y}", m.name);
+        }
+    }
     let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(raw["geometry"], report.geometry.as_str());
     for key in ["train", "validation", "test"] {
