@@ -70,7 +70,7 @@ fn main() -> anyhow::Result<()> {
         "column-threshold",
         Box::new(|params, geometry| {
             let factor = params.get("factor").and_then(|f| f.as_f64()).unwrap_or(4.0) as f32;
-            if !(factor > 0.0) {
+            if !(factor.is_finite() && factor > 0.0) {
                 return Err(radar_ogm::Error::params("column-threshold.factor", "must be > 0"));
             }
             Ok(Box::new(ColumnThreshold { geometry: geometry.clone(), factor, column: Vec::new() })

@@ -525,6 +525,9 @@ pub struct Efficiency {
     pub peak_rss_mib: Option<f64>,
 }
 
+/// One scored frame: (scene number, frame index, metrics).
+pub type FrameScore = (usize, usize, FrameMetrics);
+
 /// What [`run`] returns besides the files it wrote.
 #[derive(Clone, Debug)]
 pub struct Outcome {
@@ -537,7 +540,7 @@ pub struct Outcome {
     /// The pictures written.
     pub pictures: Vec<PlotInfo>,
     /// Per row: per-frame metrics of the (first) fold, for curves and tests.
-    pub per_frame: Vec<(String, Vec<(usize, usize, FrameMetrics)>)>,
+    pub per_frame: Vec<(String, Vec<FrameScore>)>,
 }
 
 /// Peak RSS of this process (VmHWM of /proc/self/status), MiB; `None` where unavailable.

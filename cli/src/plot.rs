@@ -370,9 +370,9 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
                 .map_err(|e| e.to_string())?;
             let mut free = Vec::new();
             let mut excluded = Vec::new();
-            for col in 0..a {
+            for (col, &valid) in columns_valid.iter().enumerate() {
                 let (lo, hi) = azimuth_edges_deg(g, col);
-                if !columns_valid[col] {
+                if !valid {
                     excluded.push(Rectangle::new([(-hi, rmin), (-lo, rmax)], excluded_colour.filled()));
                     continue;
                 }
@@ -450,9 +450,9 @@ pub fn frame_panels(path: &Path, panels: &FramePanels<'_>) -> Result<PlotInfo, P
             // Free region: one wedge per valid column up to the ground-truth frontier.
             let mut free = Vec::new();
             let mut excluded = Vec::new();
-            for col in 0..a {
+            for (col, &valid) in columns_valid.iter().enumerate() {
                 let (lo, hi) = azimuth_edges_deg(g, col);
-                if !columns_valid[col] {
+                if !valid {
                     excluded.push(Polygon::new(
                         vec![bev(lo, rmin), bev(lo, rmax), bev(hi, rmax), bev(hi, rmin)],
                         excluded_colour.filled(),

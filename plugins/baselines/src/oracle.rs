@@ -54,7 +54,9 @@ impl Oracle {
             )
             .into());
         }
-        if let Some(i) = (1..timestamps.len()).find(|&i| !(timestamps[i] > timestamps[i - 1])) {
+        if let Some(i) = (1..timestamps.len())
+            .find(|&i| timestamps[i].partial_cmp(&timestamps[i - 1]) != Some(std::cmp::Ordering::Greater))
+        {
             return Err(radar_ogm::Error::NonMonotonicTime {
                 what: format!("oracle timestamps of `{}`", scene.display()),
                 index: i,
