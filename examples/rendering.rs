@@ -1,4 +1,5 @@
-//! Quickstart: the core pipeline end to end on the `radelft` geometry, without any plugin.
+//! Rendering demo (not the main job — that is `radar-ogm compare`, `examples/compare.rs`): the
+//! core rendering and metrics end to end on hand-made distributions, `radelft` geometry, no plugin.
 //!
 //! 1. A synthetic street scene (walls left and right, a car ahead moving away) gives the
 //!    target first return per azimuth column, as LiDAR labels would.
@@ -9,7 +10,7 @@
 //! 5. A bird's-eye view of the last frame (soft prediction and target) is written as PNG, and
 //!    the target as a ROS `nav_msgs/OccupancyGrid` JSON.
 //!
-//! Run: `cargo run --example quickstart -- --out out/` (default `out/`). Takes about a second.
+//! Run: `cargo run --example rendering -- --out out/` (default `out/`). Takes about a second.
 
 use std::path::PathBuf;
 
@@ -107,10 +108,10 @@ fn parse_out() -> Result<PathBuf> {
             "--out" => out = PathBuf::from(args.next().context("--out needs a directory")?),
             s if s.starts_with("--out=") => out = PathBuf::from(&s[6..]),
             "-h" | "--help" => {
-                println!("usage: quickstart [--out DIR]   (default out/)");
+                println!("usage: rendering [--out DIR]   (default out/)");
                 std::process::exit(0);
             }
-            other => bail!("unknown argument `{other}` (usage: quickstart [--out DIR])"),
+            other => bail!("unknown argument `{other}` (usage: rendering [--out DIR])"),
         }
     }
     Ok(out)
