@@ -92,10 +92,13 @@ fn bad_configs_are_typed_errors() {
     assert_eq!(ok.preset, Preset::OpenRoad);
 }
 
-/// RaDelft's open scene vs its urban scene: over two seeds × three frames, the open road must
-/// have clearly more no-hit columns and longer first returns than the urban canyon (label rule
-/// on the LiDAR truth). Single seeds vary: a guard-rail run or a car close ahead shortens the
-/// open road's first returns (seed 5 alone: median 14.0 m vs 11.2 m).
+/// RaDelft's open scene vs its urban scene: over two seeds × five frames spread over 16 s of
+/// driving, the open road must have clearly more no-hit columns and longer first returns than
+/// the urban canyon (label rule on the LiDAR truth). Single frames vary: a guard-rail run, a
+/// bend or a car close ahead shortens the open road's first returns, and since routes start
+/// at a random phase of their first straight (issue 11) the first frames of a scene are often
+/// in a bend, so the frames are spread along the scene rather than taken at its start. Whole
+/// scenes (`radar-ogm baselines`, seed 0): open-road no-hit 49–54 %, urban canyon 4–6 %.
 #[test]
 fn open_road_has_more_no_hit_and_longer_first_returns_than_urban() {
     use radar_ogm_sim::realism::first_return_from_truth;
@@ -106,13 +109,13 @@ fn open_road_has_more_no_hit_and_longer_first_returns_than_urban() {
     let stats = |preset: Preset| {
         let (mut no_hit, mut valid, mut ranges) = (0usize, 0usize, Vec::new());
         for seed in [0, 5] {
-            let mut c = config(preset, 3);
+            let mut c = config(preset, 161);
             c.seed = seed;
             let mut src = SimSource::new(c).unwrap();
             let geometry = src.geometry().clone();
             let to_radar = src.radar_extrinsic().inverse() * src.lidar_extrinsic();
             let mut fr = Vec::new();
-            for k in 0..3 {
+            for k in [0, 40, 80, 120, 160] {
                 let (points, truth) = src.lidar_at(k).unwrap();
                 first_return_from_truth(points, truth, &to_radar, &geometry, &mut fr);
                 for (a, &rb) in fr.iter().enumerate() {
