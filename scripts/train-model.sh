@@ -26,7 +26,7 @@ esac
 ./scripts/setup-python.sh
 cargo build --release -p radar-ogm-cli
 if [ ! -f data/sim/scene_7/first_return.npy ]; then
-  target/release/radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --out data/sim
+  target/release/radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim
 fi
 extra=()
 if [ "$name" = temporal ]; then
@@ -42,6 +42,6 @@ ckpt="runs/$name/best.pt"
 if [ "$name" = temporal ]; then cards=(models/temporal_encoder.card.json models/temporal_fusion_head.card.json); else cards=("models/$name.card.json"); fi
 for card in "${cards[@]}"; do
   .venv/bin/python -m radar_ogm_train.card "$card" "models/$name.eval.json" \
-    --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --out data/sim" \
+    --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim" \
     --reproduce "scripts/train-model.sh $name"
 done

@@ -77,6 +77,9 @@ pub const THESIS_TEST: usize = 6;
 pub const MAIN_JOB_FRAMES: usize = 200;
 /// Where the main job caches its generated scenes.
 pub const MAIN_JOB_DATA: &str = "data/main-job";
+/// The simulator config of the main job's scenes: the world the shipped models were trained on
+/// (`training/sim_data.json`: road users at 3× the presets' base rates, routes starting at a random phase).
+pub const MAIN_JOB_SIM_CONFIG: &str = r#"{"scene": {"actor_density": 3.0, "random_start_phase": true}}"#;
 /// Moving-average window of the per-frame curves, frames (thesis Figs. 4.1–4.2).
 pub const CURVE_WINDOW: usize = 30;
 
@@ -613,7 +616,8 @@ impl OccupancyEstimator for ShuffledRadar {
 /// both through `radar-ogm simulate`'s code (seed 0, compact geometry).
 pub fn ensure_main_job_data(dir: &Path, frames: usize) -> Result<()> {
     let stamp = dir.join("main-job.json");
-    let want = serde_json::json!({"frames": frames, "seed": 0, "geometry": "compact", "scenes": [2, 6], "version": 1});
+    let want = serde_json::json!({"frames": frames, "seed": 0, "geometry": "compact", "scenes": [2, 6], "version": 2,
+        "config": serde_json::from_str::<serde_json::Value>(MAIN_JOB_SIM_CONFIG).unwrap_or_default()});
     // A cache with at least `frames` frames of the same world is reused (runs are capped by
     // `--frames`).
     if let Ok(text) = std::fs::read_to_string(&stamp) {
@@ -625,6 +629,9 @@ pub fn ensure_main_job_data(dir: &Path, frames: usize) -> Result<()> {
             }
         }
     }
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let config_path = dir.join("sim_config.json");
+    std::fs::write(&config_path, MAIN_JOB_SIM_CONFIG).map_err(io_err(&config_path))?;
     for (scene, labels) in [(THESIS_TEST, "lidar"), (THESIS_VALIDATION, "none")] {
         let args = crate::cmd::simulate::Args {
             geometry: "compact".into(),
@@ -635,7 +642,7 @@ pub fn ensure_main_job_data(dir: &Path, frames: usize) -> Result<()> {
             save_lidar: false,
             labels: labels.into(),
             radar_level: None,
-            config: None,
+            config: Some(config_path.clone()),
             only: vec![scene],
         };
         eprintln!("main job: generating scene_{scene} ({frames} frames, labels: {labels}) under {}", dir.display());

@@ -3,7 +3,7 @@ know: how its dataset was generated, the one command that reproduces it, and the
 table with the two controls from `radar_ogm_train.evaluate` (`models/NAME.eval.json`).
 
     python -m radar_ogm_train.card models/first_return.card.json models/first_return.eval.json \
-        --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --out data/sim" \
+        --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim" \
         --reproduce "scripts/train-model.sh first_return"
 """
 

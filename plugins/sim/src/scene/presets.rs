@@ -128,19 +128,24 @@ pub struct SceneParams {
     /// Multiplier of static object densities (1 = the preset's own), ≥ 0.
     pub object_density: f64,
     /// Multiplier of moving-actor densities (cars ahead and oncoming, cross traffic,
-    /// pedestrians, cyclists), ≥ 0. Default 3: the presets' base rates describe quiet streets,
-    /// and with them most frames hold no road user in front of the radar; at 3× a lead or
-    /// oncoming vehicle, cyclist or pedestrian is in view in most urban frames, as in RaDelft's
-    /// Delft recordings (issue 11 measured the no-radar prior against `cfar-ism` at 1× and 3×).
+    /// pedestrians, cyclists), ≥ 0; 1 = the presets' own base rates (default). The shipped
+    /// models were trained at 3 (`training/sim_data.json`), where a road user is in front of the
+    /// radar in most urban frames.
     pub actor_density: f64,
     /// Length of the ego route, m (> 0); the source sizes it from the frame count when it
     /// builds the scene.
     pub route_length_m: f64,
+    /// Start the route at a random point of its first straight instead of its beginning
+    /// (default false). The shipped models' world (`training/sim_data.json`) sets it: seeds
+    /// then differ far more (mean per-column profile correlation 0.68 → 0.15 between seeds 0
+    /// and 1), but junction-traffic's LiDAR labels agree with the simulator truth on 96.8 % of
+    /// columns, below the 98 % that `tests/labels_on_sim.rs` holds for the default world.
+    pub random_start_phase: bool,
 }
 
 impl Default for SceneParams {
     fn default() -> Self {
-        SceneParams { object_density: 1.0, actor_density: 3.0, route_length_m: 400.0 }
+        SceneParams { object_density: 1.0, actor_density: 1.0, route_length_m: 400.0, random_start_phase: false }
     }
 }
 
@@ -358,7 +363,7 @@ fn spec(p: Preset) -> Spec {
     }
 }
 
-fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> {
+fn route_segments(p: Preset, length: f64, random_start_phase: bool, rng: &mut ChaCha8Rng) -> Vec<Segment> {
     let mut segs = Vec::new();
     let mut left = length;
     let mut sign: f64;
@@ -376,10 +381,10 @@ fn route_segments(p: Preset, length: f64, rng: &mut ChaCha8Rng) -> Vec<Segment> 
         };
         // Turn direction: random (not alternating), so routes of two seeds differ in shape.
         sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-        // A recording starts anywhere in the road's pattern, not always at the start of a long
-        // straight: the first straight is a random fraction of its drawn length, so the first
-        // bend often falls inside a short (100-frame) scene.
-        let straight = if segs.is_empty() { straight * rng.gen_range(0.0..1.0) } else { straight };
+        // With `random_start_phase`, a recording starts anywhere in the road's pattern, not
+        // always at the start of a long straight: the first straight is a random fraction of
+        // its drawn length, so the first bend often falls inside a short (100-frame) scene.
+        let straight = if segs.is_empty() && random_start_phase { straight * rng.gen_range(0.0..1.0) } else { straight };
         segs.push(Segment::Straight(straight.min(left)));
         left -= straight;
         if left <= 0.0 {
@@ -543,7 +548,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let length = params.route_length_m;
     let start_heading = rng.gen_range(-PI..PI);
     let centre =
-        Arc::new(Path::from_segments([0.0, 0.0], start_heading, &route_segments(preset, length, &mut rng), 0.5));
+        Arc::new(Path::from_segments([0.0, 0.0], start_heading, &route_segments(preset, length, params.random_start_phase, &mut rng), 0.5));
     let hw = sp.half_width;
     // Cars parked along the kerb get their own 2.2 m lane outside the driving lanes.
     let parking_lane = if sp.parked_per_100m > 0.0 && !sp.parking_rows { 2.2 } else { 0.0 };
