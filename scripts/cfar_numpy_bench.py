@@ -3,7 +3,9 @@
 
 Needs: Python 3.8+, numpy (>= 1.20 for sliding_window_view), and the release build of the CLI
 (`cargo build --release -p radar-ogm-cli`, binary `target/release/radar-ogm`, or pass --rust-bin).
-Without numpy or the binary the script says so and exits 0 (nothing is timed).
+Without numpy or the binary the script says so and exits 0 (nothing is timed) — or 1 when the
+environment variable CI is `true` or `1` (scripts/test-all.sh sets it: in CI a check that cannot
+run fails). Exit code 1 also when the two masks differ.
 
 The NumPy detector is the straightforward implementation of the devkit's 2-D stage: symmetric
 padding by 10, `sliding_window_view` of 21 x 21 windows, the centre (CUT) removed, `np.partition`
@@ -26,11 +28,13 @@ import sys
 import tempfile
 import time
 
+IN_CI = os.environ.get("CI", "").lower() in ("true", "1")
+
 try:
     import numpy as np
 except ImportError:  # pragma: no cover
     print("numpy is not installed: nothing to compare (pip install numpy)")
-    sys.exit(0)
+    sys.exit(1 if IN_CI else 0)
 
 
 def threshold_factor(n: int, k: int, pfa: float) -> float:
@@ -94,7 +98,7 @@ def main() -> int:
 
     if not (os.path.isfile(args.rust_bin) and os.access(args.rust_bin, os.X_OK)):
         print(f"Rust binary {args.rust_bin} not found: build it with `cargo build --release -p radar-ogm-cli`")
-        return 0
+        return 1 if IN_CI else 0
     tmp = tempfile.mkdtemp(prefix="cfar_bench_")
     try:
         map_path, mask_path = os.path.join(tmp, "map.npy"), os.path.join(tmp, "mask.npy")

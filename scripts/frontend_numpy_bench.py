@@ -2,17 +2,24 @@
 """The RaDelft cascade chain (radelft.md §3–§4) written straightforwardly in NumPy, timed on one
 frame: the baseline for `cargo bench -p radar-ogm-frontend --bench frontend`.
 
-Needs: Python 3.8+ and numpy (any recent version). Without numpy it prints a skip line and exits 0.
+Needs: Python 3.8+ and numpy (any recent version). Without numpy it prints a skip line and exits 0,
+or 1 when the environment variable CI is `true` or `1` (scripts/test-all.sh sets it: in CI a check
+that cannot run fails).
 
 Usage:
   frontend_numpy_bench.py [--adc FRAME.npy] [--runs N] [--no-tdma] [--out CUBE.npy]
-                          [--compare CUBE.npy] [--median-only]
+                          [--compare CUBE.npy [--max-rel-error 1e-4]] [--median-only]
+  frontend_numpy_bench.py --write-adc FRAME.npy
 
 --adc: complex64 (256, 128, 192) frame (samples, loops, channels), channel = 16*tx_slot + rx;
        without it a seeded synthetic frame is generated.
---compare: a cube written by `radar-ogm frontend`; prints max |numpy - rust| / max |numpy|.
+--write-adc: write that seeded synthetic frame and exit (input for `radar-ogm frontend`).
+--compare: a cube written by `radar-ogm frontend` from the same frame; prints
+       max |numpy - rust| / max |numpy| and the Doppler-fold agreement is not part of it; exits 1
+       when the relative error exceeds --max-rel-error (default 1e-4) or the shapes differ.
 The last line of output is `median_ms=<value>`.
 """
+import os
 import argparse
 import sys
 import time
@@ -21,7 +28,7 @@ try:
     import numpy as np
 except ImportError:  # pragma: no cover
     print("NumPy benchmark skipped: numpy is not installed")
-    sys.exit(0)
+    sys.exit(1 if os.environ.get("CI", "").lower() in ("true", "1") else 0)
 
 # RaDelft sensor (radar_ogm::SensorConfig::radelft)
 TX_AZ = [0, 4, 8, 12, 16, 20, 24, 28, 32, 9, 10, 11]
@@ -54,8 +61,15 @@ ULA, PAIRS = virtual_array()
 
 
 def synthetic_frame(seed=42):
+    """Uniform complex noise (±0.1 per part) plus four static point targets (amplitude 2–10 per
+    sample; range-FFT bin, azimuth phase step across the 86-element ULA). Static, so the TDMA
+    hypothesis test has a clear answer in the target cells."""
     rng = np.random.default_rng(seed)
     x = (rng.uniform(-0.1, 0.1, (256, 128, 192)) + 1j * rng.uniform(-0.1, 0.1, (256, 128, 192)))
+    n = np.arange(256)[:, None, None]
+    pos = np.array([TX_AZ[t] + RX_AZ[r] for t in range(N_TX) for r in range(N_RX)])[None, None, :]
+    for amp, range_bin, sin_az in [(10.0, 61.3, 0.12), (4.0, 150.7, -0.41), (6.0, 233.2, 0.55), (2.0, 400.4, -0.05)]:
+        x = x + amp * np.exp(1j * (2 * np.pi * range_bin * n / N_RANGE + np.pi * sin_az * pos))
     return x.astype(np.complex64)
 
 
@@ -103,11 +117,17 @@ def main():
     ap.add_argument("--out")
     ap.add_argument("--compare")
     ap.add_argument("--median-only", action="store_true")
+    ap.add_argument("--write-adc")
+    ap.add_argument("--max-rel-error", type=float, default=1e-4)
     args = ap.parse_args()
+    if args.write_adc:
+        np.save(args.write_adc, synthetic_frame())
+        print(f"wrote the seeded synthetic RaDelft frame to {args.write_adc}")
+        return 0
     adc = np.load(args.adc) if args.adc else synthetic_frame()
     if adc.shape != (256, 128, 192):
         print(f"NumPy benchmark skipped: frame shape {adc.shape} is not RaDelft's (256, 128, 192)")
-        return
+        return 1 if args.compare else 0
     adc = adc.astype(np.complex64)
     times = []
     cube = fold = None
@@ -117,16 +137,23 @@ def main():
         times.append((time.perf_counter() - t0) * 1e3)
     if args.out:
         np.save(args.out, cube)
+    status = 0
     if args.compare:
         other = np.load(args.compare)
+        if other.shape != cube.shape:
+            print(f"{args.compare}: shape {other.shape}, the NumPy chain gives {cube.shape}")
+            return 1
         rel = np.abs(cube - other).max() / np.abs(cube).max()
-        print(f"max |numpy − rust| / max = {rel:.3e}")
+        ok = bool(rel <= args.max_rel_error)
+        print(f"max |numpy − rust| / max = {rel:.3e} (bound {args.max_rel_error:.0e}): {'ok' if ok else 'MISMATCH'}")
+        status = 0 if ok else 1
     med = float(np.median(times))
     if not args.median_only:
         print(f"NumPy chain, radelft frame, TDMA {'off' if args.no_tdma else 'on'}: "
               f"runs {['%.0f' % t for t in times]} ms")
     print(f"median_ms={med:.3f}")
+    return status
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -11,6 +11,10 @@
 //!   (time order, indices, radar data that fit the geometry, odometry covering the frames, a
 //!   sticky end, `next_frame_into` on a reused, dirty buffer = `next_frame`).
 //! * [`check_visibility_consistent`]: the structural invariant of first-return grids.
+//! * [`in_ci`] and [`prerequisite_missing`]: how a test whose prerequisite (KITTI scans, a
+//!   Python with the reference packages, ONNX Runtime) is absent behaves — it **fails** in CI
+//!   (`CI=true`, exported by `scripts/test-all.sh`) and skips loudly, naming what is missing,
+//!   only outside it.
 //!
 //! A plugin enables it as a dev-dependency:
 //! `radar-ogm = { workspace = true, features = ["testkit"] }`.
@@ -28,6 +32,28 @@ use crate::grid::{CellState, ThreeStateGrid};
 use crate::pointcloud::PointCloud;
 use crate::render::render_hard;
 use crate::source::{FrameSource, LidarSweep, RadarData, SensorFrame};
+
+/// Whether the tests run in CI: the environment variable `CI` is `true` or `1` (any case).
+/// `scripts/test-all.sh`, hence `.ci/run`, exports `CI=true`; most CI services set it too.
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true") || v == "1")
+}
+
+/// A test cannot run its check because a prerequisite is missing. In CI ([`in_ci`]) this
+/// panics, so the test fails naming `test` and `what`; outside CI it writes a loud SKIPPED
+/// line to the process's stderr (not through `eprintln!`, which libtest captures and hides for
+/// passing tests) and returns, and the caller returns without asserting anything.
+///
+/// # Panics
+/// In CI, always: that is its purpose.
+pub fn prerequisite_missing(test: &str, what: &str) {
+    assert!(!in_ci(), "CI is set, so `{test}` must run its check, but {what}");
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "\n******** SKIPPED `{test}` (not in CI; with CI=true this fails): {what} ********\n"
+    );
+}
 
 /// Check the visibility structure of a three-state grid: along every column (near to far)
 /// zero or more free cells, then at most one occupied cell, then zero or more unknown cells.
@@ -62,12 +88,20 @@ pub mod strategies {
     use crate::first_return::{FirstReturn, FirstReturnDistribution};
     use crate::grid::{CellState, ThreeStateGrid};
 
-    /// Logits are drawn from [−LOGIT_BOUND, LOGIT_BOUND].
-    pub const LOGIT_BOUND: f32 = 30.0;
+    /// Logits are drawn from [−LOGIT_BOUND, LOGIT_BOUND]. `FirstReturnDistribution::from_logits`
+    /// accepts any finite logits (it subtracts the row maximum in f64); ±80 spans
+    /// probabilities down to e^−160, far below f32's smallest normal, so the renderers meet
+    /// exact zeros and ones as well as ordinary values.
+    pub const LOGIT_BOUND: f32 = 80.0;
 
-    /// Small grid shapes (A, R): 1..=12 azimuth columns, 1..=40 range bins.
+    /// The most azimuth columns [`small_shape`] draws: more than two of soft rendering's
+    /// 16-column blocks, so single-block, multi-block and partial-block paths all occur.
+    pub const MAX_SHAPE_AZIMUTH_BINS: usize = 40;
+
+    /// Small grid shapes (A, R): 1..=[`MAX_SHAPE_AZIMUTH_BINS`] azimuth columns, 1..=40 range
+    /// bins.
     pub fn small_shape() -> impl Strategy<Value = (usize, usize)> {
-        (1usize..=12, 1usize..=40)
+        (1usize..=MAX_SHAPE_AZIMUTH_BINS, 1usize..=40)
     }
 
     /// A × (R+1) logits in [−LOGIT_BOUND, LOGIT_BOUND].
@@ -222,7 +256,7 @@ pub mod fixtures {
 
     /// A seeded fixture cube (linear magnitude) for a geometry.
     pub fn cube(geometry: &PolarGeometry, kind: FixtureKind) -> RdaCube {
-        let (r, d, a) = geometry.cube_shape();
+        let (_, d, a) = geometry.cube_shape();
         let mut cube = RdaCube::zeros(geometry);
         let seed = match kind {
             FixtureKind::NoiseFloor => 1,
@@ -249,17 +283,42 @@ pub mod fixtures {
                 }
             }
             FixtureKind::PointTargets => {
-                for (fr, fd, fa, gain) in [(0.25, 0.5, 0.3, 300.0f32), (0.5, 0.75, 0.6, 150.0), (0.8, 0.5, 0.9, 80.0)] {
-                    let (rb, db, ab) = (
-                        ((fr * r as f64) as usize).min(r - 1),
-                        ((fd * d as f64) as usize).min(d - 1),
-                        ((fa * a as f64) as usize).min(a - 1),
-                    );
-                    view[[rb, db, ab]] += gain;
+                for t in point_targets(geometry) {
+                    view[[t.range_bin, t.doppler_bin, t.azimuth_bin]] += t.gain;
                 }
             }
         }
         cube
+    }
+
+    /// One point target of the [`FixtureKind::PointTargets`] cube.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct PointTarget {
+        /// Range bin of the target's cell.
+        pub range_bin: usize,
+        /// Doppler bin (the zero-Doppler bin is D/2).
+        pub doppler_bin: usize,
+        /// Azimuth bin.
+        pub azimuth_bin: usize,
+        /// Linear magnitude added on top of the unit-σ Rayleigh noise.
+        pub gain: f32,
+    }
+
+    /// The three point targets of the [`FixtureKind::PointTargets`] cube of a geometry: at 25 %,
+    /// 50 % and 80 % of the range span, 30 %, 60 % and 90 % of the azimuth span, magnitudes 300,
+    /// 150 and 80 (noise σ = 1); the second one moving (Doppler bin 3D/4). On a geometry with
+    /// few azimuth bins two of them can share a column.
+    pub fn point_targets(geometry: &PolarGeometry) -> Vec<PointTarget> {
+        let (r, d, a) = geometry.cube_shape();
+        [(0.25, 0.5, 0.3, 300.0f32), (0.5, 0.75, 0.6, 150.0), (0.8, 0.5, 0.9, 80.0)]
+            .into_iter()
+            .map(|(fr, fd, fa, gain)| PointTarget {
+                range_bin: ((fr * r as f64) as usize).min(r.saturating_sub(1)),
+                doppler_bin: ((fd * d as f64) as usize).min(d.saturating_sub(1)),
+                azimuth_bin: ((fa * a as f64) as usize).min(a.saturating_sub(1)),
+                gain,
+            })
+            .collect()
     }
 }
 
@@ -273,11 +332,51 @@ pub struct ConformanceOptions {
     /// (true for first-return methods; false by default, because grid-based methods such as a
     /// log-odds ISM claim a grid of their own).
     pub require_grid_is_hard_render: bool,
+    /// The accuracy floor on the wall, point-target and noise fixtures (on by default). Only
+    /// an estimator that by design does not read the cube (a prior, an oracle, an untrained
+    /// network) may set it to `None`, saying why where it does.
+    pub accuracy: Option<AccuracyFloor>,
 }
 
 impl Default for ConformanceOptions {
     fn default() -> Self {
-        ConformanceOptions { fixtures: fixtures::ALL.to_vec(), require_grid_is_hard_render: false }
+        ConformanceOptions {
+            fixtures: fixtures::ALL.to_vec(),
+            require_grid_is_hard_render: false,
+            accuracy: Some(AccuracyFloor::default()),
+        }
+    }
+}
+
+/// How well an estimator must find what the fixture cubes hold (targets 80–300 × the unit-σ
+/// Rayleigh noise, so any detector that reads the cube finds them). An estimator that ignores
+/// its input — always no-hit, a constant range — fails it: no-hit misses the wall and the
+/// targets, a constant range misses the wall, which varies between 20 % and 80 % of the range
+/// span.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AccuracyFloor {
+    /// A first return counts as right within this many range bins of the truth.
+    pub tolerance_bins: usize,
+    /// [`FixtureKind::Wall`](fixtures::FixtureKind::Wall): the least fraction of the wall's
+    /// columns (those with a wall) whose first return is within tolerance of the wall.
+    pub min_wall_fraction: f64,
+    /// [`FixtureKind::PointTargets`](fixtures::FixtureKind::PointTargets): the least fraction
+    /// of the targets' columns whose first return is a hit no farther than the target
+    /// (+ tolerance) — the target, or something nearer that the estimator remembers.
+    pub min_target_fraction: f64,
+    /// [`FixtureKind::NoiseFloor`](fixtures::FixtureKind::NoiseFloor) when it is the first
+    /// fixture (nothing remembered yet): the least fraction of columns that are no-hit.
+    pub min_noise_no_hit_fraction: f64,
+}
+
+impl Default for AccuracyFloor {
+    fn default() -> Self {
+        AccuracyFloor {
+            tolerance_bins: 2,
+            min_wall_fraction: 0.8,
+            min_target_fraction: 1.0,
+            min_noise_no_hit_fraction: 0.8,
+        }
     }
 }
 
@@ -294,6 +393,14 @@ pub struct ConformanceReport {
     pub with_log_odds: usize,
     /// Frames whose grid equals the hard rendering of their first return.
     pub grid_is_hard_render: usize,
+    /// Wall fixtures: (columns with the wall found within the floor's tolerance, wall columns).
+    /// Measured always; held to the floor when [`ConformanceOptions::accuracy`] is set.
+    pub wall_columns_found: (usize, usize),
+    /// Point-target fixtures: (target columns with a hit at or before the target, target
+    /// columns).
+    pub target_columns_found: (usize, usize),
+    /// A noise-floor fixture fed first: (no-hit columns, columns).
+    pub noise_columns_no_hit: (usize, usize),
 }
 
 /// A failed conformance run: every violated check, each naming the fixture (or frame) and the
@@ -341,7 +448,13 @@ pub fn check_estimator(
 ///    reused buffer — dirty on entry (another shape, a stale distribution and log-odds) and
 ///    then holding the previous frame's estimate — gives exactly the estimates of `estimate`;
 /// 6. a cube of the wrong shape (one range bin more; half the Doppler bins) is rejected with an
-///    error, not a panic and not an estimate.
+///    error, not a panic and not an estimate;
+/// 7. accuracy ([`ConformanceOptions::accuracy`], on by default, see [`AccuracyFloor`]): the
+///    first pass finds the wall of the wall fixture, a hit in every point target's column, and
+///    mostly no-hit on a first noise-only frame — so an estimator that ignores its input fails.
+///
+/// The report's counts are what the run observed (frames that estimated, the accuracy counts),
+/// not echoes of the options.
 pub fn check_estimator_with(
     estimator: &mut dyn OccupancyEstimator,
     geometry: &PolarGeometry,
@@ -362,15 +475,23 @@ pub fn check_estimator_with(
 
     let mut report = ConformanceReport {
         name: name.clone(),
-        frames: options.fixtures.len(),
+        frames: 0,
         with_distribution: 0,
         with_log_odds: 0,
         grid_is_hard_render: 0,
+        wall_columns_found: (0, 0),
+        target_columns_found: (0, 0),
+        noise_columns_no_hit: (0, 0),
     };
     let first = run_sequence(estimator, geometry, options, "first pass", &mut failures);
-    for (kind, estimate) in options.fixtures.iter().zip(&first) {
+    for (frame, (kind, estimate)) in options.fixtures.iter().zip(&first).enumerate() {
         let Some(estimate) = estimate else { continue };
+        report.frames += 1;
         check_estimate(geometry, *kind, estimate, options, &mut report, &mut failures);
+        score_estimate(geometry, *kind, frame, estimate, options, &mut report);
+    }
+    if let Some(floor) = &options.accuracy {
+        check_accuracy(floor, &report, &mut failures);
     }
     let second = run_sequence(estimator, geometry, options, "after reset()", &mut failures);
     for ((kind, a), b) in options.fixtures.iter().zip(&first).zip(&second) {
@@ -419,6 +540,77 @@ pub fn check_estimator_with(
         Ok(report)
     } else {
         Err(ConformanceFailure { name, failures })
+    }
+}
+
+/// Count, for one first-pass estimate, what the accuracy floor looks at.
+fn score_estimate(
+    geometry: &PolarGeometry,
+    kind: fixtures::FixtureKind,
+    frame: usize,
+    estimate: &Estimate,
+    options: &ConformanceOptions,
+    report: &mut ConformanceReport,
+) {
+    let tolerance = options.accuracy.as_ref().map_or(AccuracyFloor::default().tolerance_bins, |f| f.tolerance_bins);
+    let (r, a) = geometry.grid_shape();
+    let answer = estimate.first_return.bins();
+    if answer.len() != a {
+        return; // already a shape failure
+    }
+    match kind {
+        fixtures::FixtureKind::Wall => {
+            let wall = fixtures::wall_first_return(geometry);
+            for (col, &truth) in wall.bins().iter().enumerate().filter(|(_, &t)| t < r) {
+                report.wall_columns_found.1 += 1;
+                if answer[col] < r && answer[col].abs_diff(truth) <= tolerance {
+                    report.wall_columns_found.0 += 1;
+                }
+            }
+        }
+        fixtures::FixtureKind::PointTargets => {
+            let mut columns: Vec<(usize, usize)> = Vec::new();
+            for t in fixtures::point_targets(geometry) {
+                // Two targets in one column: the nearer one is that column's truth.
+                match columns.iter_mut().find(|(col, _)| *col == t.azimuth_bin) {
+                    Some(entry) => entry.1 = entry.1.min(t.range_bin),
+                    None => columns.push((t.azimuth_bin, t.range_bin)),
+                }
+            }
+            for (col, truth) in columns {
+                report.target_columns_found.1 += 1;
+                if answer[col] < r && answer[col] <= truth + tolerance {
+                    report.target_columns_found.0 += 1;
+                }
+            }
+        }
+        fixtures::FixtureKind::NoiseFloor if frame == 0 => {
+            report.noise_columns_no_hit.1 += a;
+            report.noise_columns_no_hit.0 += answer.iter().filter(|&&b| b >= r).count();
+        }
+        fixtures::FixtureKind::NoiseFloor => {}
+    }
+}
+
+fn check_accuracy(floor: &AccuracyFloor, report: &ConformanceReport, failures: &mut Vec<String>) {
+    let checks = [
+        ("wall fixture: columns whose first return is the wall", report.wall_columns_found, floor.min_wall_fraction),
+        (
+            "point-target fixture: target columns with a hit at or before the target",
+            report.target_columns_found,
+            floor.min_target_fraction,
+        ),
+        ("noise fixture (first frame): no-hit columns", report.noise_columns_no_hit, floor.min_noise_no_hit_fraction),
+    ];
+    for (what, (found, of), min) in checks {
+        if of > 0 && (found as f64) < min * of as f64 {
+            failures.push(format!(
+                "accuracy: {what}: {found} of {of} ({:.1} %), the floor is {:.1} % (within ±{} bins)",
+                100.0 * found as f64 / of as f64,
+                100.0 * min,
+                floor.tolerance_bins
+            ));
+        }
     }
 }
 
@@ -963,14 +1155,71 @@ mod tests {
         let mut est = Threshold::new(&g);
         let options = ConformanceOptions { require_grid_is_hard_render: true, ..Default::default() };
         let report = check_estimator_with(&mut est, &g, &options).unwrap();
-        assert_eq!(report.frames, 3);
-        assert_eq!(report.grid_is_hard_render, 3);
+        assert_eq!(report.frames, options.fixtures.len(), "every fixture estimated");
+        assert_eq!(report.grid_is_hard_render, report.frames);
+        println!(
+            "threshold estimator: wall {:?}, targets {:?}, noise no-hit {:?}",
+            report.wall_columns_found, report.target_columns_found, report.noise_columns_no_hit
+        );
+        // The counts are the fixtures' own: every wall column, every target column, every column.
+        let wall_columns = fixtures::wall_first_return(&g).bins().iter().filter(|&&b| b < g.range_bins()).count();
+        assert_eq!(report.wall_columns_found.1, wall_columns);
+        assert_eq!(report.target_columns_found.1, fixtures::point_targets(&g).len());
+        assert_eq!(report.noise_columns_no_hit.1, g.azimuth_bins());
         // The wall fixture is found where it was put, except for columns where noise wins.
         let cube = fixtures::cube(&g, fixtures::FixtureKind::Wall);
         let e = est.estimate(&EstimatorInput::new(&cube, 0.0)).unwrap();
         let wall = fixtures::wall_first_return(&g);
         let agree = (0..g.azimuth_bins()).filter(|&c| e.first_return.bins()[c] == wall.bins()[c]).count();
         assert!(agree >= g.azimuth_bins() - 2, "{agree} of {}", g.azimuth_bins());
+    }
+
+    /// An estimator that never looks at the cube: one answer for every frame.
+    struct Ignorant {
+        geometry: PolarGeometry,
+        /// The range bin of every column (R = no-hit).
+        bin: usize,
+    }
+
+    impl OccupancyEstimator for Ignorant {
+        fn name(&self) -> &str {
+            "ignorant"
+        }
+        fn geometry(&self) -> &PolarGeometry {
+            &self.geometry
+        }
+        fn estimate_into(&mut self, input: &EstimatorInput<'_>, out: &mut Estimate) -> Result<()> {
+            input.cube.check_geometry(&self.geometry)?;
+            let (r, a) = self.geometry.grid_shape();
+            let first_return = FirstReturn::new(vec![self.bin.min(r); a], r)?;
+            *out = Estimate { grid: render_hard(&first_return), first_return, distribution: None, log_odds: None };
+            Ok(())
+        }
+        fn reset(&mut self) {}
+    }
+
+    /// Always no-hit, and a constant range anywhere in the wall's span, fail the accuracy floor
+    /// (and pass everything else: only the floor catches them); without the floor they pass.
+    #[test]
+    fn estimators_that_ignore_their_input_fail_the_accuracy_floor() {
+        for g in [PolarGeometry::compact(), PolarGeometry::radelft()] {
+            let r = g.range_bins();
+            for bin in [r, 0, r / 5, r / 2, 4 * r / 5] {
+                let mut est = Ignorant { geometry: g.clone(), bin };
+                let failure = check_estimator(&mut est, &g).unwrap_err();
+                assert!(failure.failures.iter().all(|f| f.starts_with("accuracy:")), "{failure}");
+                assert!(failure.failures.iter().any(|f| f.contains("wall fixture")), "{failure}");
+                let no_floor = ConformanceOptions { accuracy: None, ..Default::default() };
+                let report = check_estimator_with(&mut est, &g, &no_floor).unwrap();
+                println!(
+                    "{} constant bin {bin}: wall {:?}, targets {:?}, noise no-hit {:?}",
+                    g.name(),
+                    report.wall_columns_found,
+                    report.target_columns_found,
+                    report.noise_columns_no_hit
+                );
+            }
+        }
     }
 
     #[test]

@@ -11,12 +11,15 @@
 //! - `labels_match_simulator_truth_on_every_preset`: whole scenes, the simulator's default 50
 //!   frames (350 simulated sweeps; the presets run in parallel, the LiDAR ray casting
 //!   dominates).
-//! - `miss_causes_per_preset` (ignored): counts the cause of every disagreeing column.
+//! - `miss_causes_per_preset`: counts the cause of every disagreeing column. In the default
+//!   suite it runs on the worst preset (mixed) over 4 frames and checks that its counts are
+//!   the criterion's (every miss has one cause, as many misses as the score counts, none caused
+//!   by the crop); `RADAR_OGM_SIM_PRESET=all` (or a preset name) and `RADAR_OGM_SIM_FRAMES`
+//!   widen it into the whole-scene diagnostic that produced the figures below.
 //!
-//! `RADAR_OGM_SIM_FRAMES` sets the frames per scene; `RADAR_OGM_SIM_PRESET`
-//! picks one preset for the diagnostic; `RADAR_OGM_SIM_GEOMETRY` the sensor (`compact` default,
-//! or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++ sequentially. Run with
-//! `cargo test --test labels_on_sim -- --ignored --nocapture`.
+//! `RADAR_OGM_SIM_FRAMES` sets the frames per scene; `RADAR_OGM_SIM_GEOMETRY` the sensor
+//! (`compact` default, or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++ sequentially.
+//! Both tests run in the default suite: `cargo test --test labels_on_sim -- --nocapture`.
 //!
 //! Measured (compact, seed 11, 50 frames = whole scenes, 2700 valid columns per preset),
 //! fresh Patchwork++ per sweep (the criterion) / sequential:
@@ -275,18 +278,21 @@ fn miss_causes(preset: Preset, frames: usize, geometry: &str) -> (usize, usize, 
     (columns, misses, causes)
 }
 
-/// Diagnostic: the cause of every disagreeing column, counted per preset (whole scenes unless
-/// `RADAR_OGM_SIM_FRAMES`; one preset with `RADAR_OGM_SIM_PRESET`).
+/// Diagnostic: the cause of every disagreeing column, counted per preset. Default: mixed (the
+/// worst preset), 4 frames; `RADAR_OGM_SIM_PRESET` = a preset name or `all`, and
+/// `RADAR_OGM_SIM_FRAMES`, widen it. Its counts must be the criterion's own.
 #[test]
-#[ignore = "diagnostic printout, about as slow as the whole-scene check"]
 fn miss_causes_per_preset() {
-    let frames = frames_from_env();
-    let only = std::env::var("RADAR_OGM_SIM_PRESET").ok();
+    let only = std::env::var("RADAR_OGM_SIM_PRESET").unwrap_or_else(|_| "mixed".into());
+    let frames = std::env::var("RADAR_OGM_SIM_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(4);
+    let geometry = geometry_from_env();
+    let mut ran = 0;
     for preset in Preset::ALL {
-        if only.as_deref().is_some_and(|o| o != preset.name()) {
+        if only != "all" && only != preset.name() {
             continue;
         }
-        let (columns, misses, causes) = miss_causes(preset, frames, &geometry_from_env());
+        ran += 1;
+        let (columns, misses, causes) = miss_causes(preset, frames, &geometry);
         println!(
             "{:16} {frames} frames: {misses} of {columns} columns disagree ({:.2} % agree)",
             preset.name(),
@@ -295,9 +301,14 @@ fn miss_causes_per_preset() {
         for (c, n) in &causes {
             println!("    {n:5}  {c}");
         }
+        // Every miss has exactly one cause, and the diagnostic counts what the criterion counts.
+        assert_eq!(causes.values().sum::<usize>(), misses, "{preset:?}: {causes:?}");
+        let score = score_preset(preset, frames, &geometry);
+        assert_eq!((columns, misses), (score.columns, score.columns - score.within_one), "{preset:?}");
         // The truth rule applies the pipeline's crop, so the crop can never explain a miss.
         assert!(!causes.keys().any(|c| c.starts_with("c:")), "{preset:?}: {causes:?}");
     }
+    assert!(ran > 0, "RADAR_OGM_SIM_PRESET={only} names no preset");
 }
 
 fn frames_from_env() -> usize {

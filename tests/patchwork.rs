@@ -4,7 +4,11 @@
 //! The agreement test needs the KITTI scans (`../shared/data/kitti` beside the repository, or
 //! any ancestor's `shared/data/kitti`, or `RADAR_OGM_KITTI_DIR`) and a Python with
 //! `pypatchworkpp` (`RADAR_OGM_PYTHON`, then `.venv/bin/python`, then `python3`). Without
-//! either it prints why and passes; with both, any scan below 99.5 % per-point agreement fails.
+//! either it fails in CI (`CI=true`, as `scripts/test-all.sh` sets) and skips loudly outside it
+//! (`radar_ogm::testkit::prerequisite_missing`). With both it holds what the READMEs claim:
+//! measured 100 % per-point agreement on five of the six scans and 99.981 % on the sixth, in
+//! both modes; the test requires every scan ≥ 99.95 % (at most 2.6× the measured 0.019 %
+//! disagreement) and at least five scans at exactly 100 %.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,7 +17,11 @@ use radar_ogm::labels::io::read_lidar_scan;
 use radar_ogm::{GroundSegmenter, PointCloud};
 use radar_ogm_patchwork::{Patchwork, PatchworkMode, PatchworkParams};
 
-const MIN_AGREEMENT: f64 = 0.995;
+/// Per-scan floor: measured worst 99.981 % (0.019 % of the points differ); 0.05 % may.
+const MIN_AGREEMENT: f64 = 0.9995;
+/// Scans (of six) whose masks must agree on every point, per mode: measured five.
+const MIN_EXACT_SCANS: usize = 5;
+
 
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -24,6 +32,19 @@ fn kitti_dir() -> Option<PathBuf> {
         return Some(PathBuf::from(d));
     }
     repo_root().ancestors().map(|a| a.join("shared/data/kitti")).find(|p| p.is_dir())
+}
+
+/// The KITTI scans, or `None` after [`prerequisite_missing`](radar_ogm::testkit::prerequisite_missing)
+/// said why (a failure in CI).
+fn kitti_scans_or_skip(test: &str) -> Option<Vec<PathBuf>> {
+    let scans = kitti_scans();
+    if scans.is_none() {
+        radar_ogm::testkit::prerequisite_missing(
+            test,
+            "the KITTI scans were not found (../shared/data/kitti beside the repository or RADAR_OGM_KITTI_DIR)",
+        );
+    }
+    scans
 }
 
 fn kitti_scans() -> Option<Vec<PathBuf>> {
@@ -60,24 +81,23 @@ fn read_mask(path: &Path) -> Vec<bool> {
 
 #[test]
 fn agrees_with_pypatchworkpp_on_kitti() {
-    let Some(scans) = kitti_scans() else {
-        println!("SKIP: KITTI scans not found (../shared/data/kitti or RADAR_OGM_KITTI_DIR)");
-        return;
-    };
+    const TEST: &str = "agrees_with_pypatchworkpp_on_kitti";
+    let Some(scans) = kitti_scans_or_skip(TEST) else { return };
     let py = python();
     let probe = Command::new(&py).args(["-c", "import numpy, pypatchworkpp"]).output();
     match probe {
         Ok(o) if o.status.success() => {}
         Ok(o) => {
-            println!(
-                "SKIP: `import pypatchworkpp` failed with {}: {}",
+            let why = format!(
+                "`import numpy, pypatchworkpp` failed with {}: {}",
                 py.display(),
-                String::from_utf8_lossy(&o.stderr)
+                String::from_utf8_lossy(&o.stderr).trim()
             );
+            radar_ogm::testkit::prerequisite_missing(TEST, &why);
             return;
         }
         Err(e) => {
-            println!("SKIP: cannot run {}: {e}", py.display());
+            radar_ogm::testkit::prerequisite_missing(TEST, &format!("cannot run {}: {e}", py.display()));
             return;
         }
     }
@@ -92,8 +112,10 @@ fn agrees_with_pypatchworkpp_on_kitti() {
         .unwrap();
     assert!(out.status.success(), "reference script failed: {}", String::from_utf8_lossy(&out.stderr));
 
+    assert_eq!(scans.len(), 6, "the six KITTI scans of the claim, found {scans:?}");
     let mut failures = Vec::new();
     for mode in [PatchworkMode::PerSweep, PatchworkMode::Sequential] {
+        let mut exact = 0;
         let mut pw = Patchwork::new(PatchworkParams::with_sensor_height(1.723), mode).unwrap();
         let sub = if mode == PatchworkMode::PerSweep { "fresh" } else { "sequential" };
         let mut mask = Vec::new();
@@ -106,19 +128,21 @@ fn agrees_with_pypatchworkpp_on_kitti() {
             println!("{sub:10} {stem}: {:.3} % agreement ({} points)", 100.0 * a, mask.len());
             // The target is fresh mode; sequential is held to the same bar because it met it.
             if a < MIN_AGREEMENT {
-                failures.push(format!("{sub} {stem}: {:.3} %", 100.0 * a));
+                failures.push(format!("{sub} {stem}: {:.3} % < {} %", 100.0 * a, 100.0 * MIN_AGREEMENT));
             }
+            exact += usize::from(mask == reference);
+        }
+        println!("{sub}: {exact} of {} scans agree on every point", scans.len());
+        if exact < MIN_EXACT_SCANS {
+            failures.push(format!("{sub}: {exact} scans agree exactly, the READMEs claim {MIN_EXACT_SCANS}"));
         }
     }
-    assert!(failures.is_empty(), "agreement below {} %: {failures:?}", 100.0 * MIN_AGREEMENT);
+    assert!(failures.is_empty(), "agreement below the claimed figures: {failures:?}");
 }
 
 #[test]
 fn reset_then_segment_equals_a_fresh_segmenter() {
-    let Some(scans) = kitti_scans() else {
-        println!("SKIP: KITTI scans not found");
-        return;
-    };
+    let Some(scans) = kitti_scans_or_skip("reset_then_segment_equals_a_fresh_segmenter") else { return };
     let s0 = PointCloud::new(read_lidar_scan(&scans[0]).unwrap().points).unwrap();
     let s1 = PointCloud::new(read_lidar_scan(&scans[1]).unwrap().points).unwrap();
     let mut seq = Patchwork::new(PatchworkParams::default(), PatchworkMode::Sequential).unwrap();

@@ -8,7 +8,8 @@ use radar_ogm::metrics::Evaluator;
 use radar_ogm::render::{render_hard, render_soft, render_soft_into, BevRenderer, BevSpec, PolarRenderer};
 use radar_ogm::testkit::check_visibility_consistent;
 use radar_ogm::testkit::strategies::{
-    any_distribution, any_first_return, first_return, one_hot_distribution, small_shape, three_state_grid,
+    any_distribution, any_first_return, distribution, first_return, one_hot_distribution, small_shape,
+    three_state_grid, LOGIT_BOUND, MAX_SHAPE_AZIMUTH_BINS,
 };
 use radar_ogm::{CellState, FirstReturn, GridRenderer, PolarGeometry, SoftGrid, ValidMask};
 
@@ -88,6 +89,27 @@ proptest! {
                 if r > 0 {
                     prop_assert!(soft.unknown[[r, a]] + 1e-6 >= soft.unknown[[r - 1, a]]);
                 }
+            }
+        }
+    }
+
+    /// The equations again on widths at and around soft rendering's 16-column block edges
+    /// (one column, a block less one, one block, a block plus one, two blocks ± 1, 40
+    /// columns), so the multi-block and partial-block paths are each met on every run.
+    #[test]
+    fn soft_rendering_matches_the_equations_at_block_edges(
+        dist in (prop::sample::select(vec![1usize, 15, 16, 17, 31, 32, 33, 40]), 1usize..=24)
+            .prop_flat_map(|(a, r)| distribution(a, r))
+    ) {
+        let soft = render_soft(&dist);
+        prop_assert_eq!(soft.dim(), (dist.range_bins(), dist.azimuth_bins()));
+        for a in 0..dist.azimuth_bins() {
+            let column = dist.column(a);
+            for r in 0..dist.range_bins() {
+                let before: f64 = column.iter().take(r).sum();
+                prop_assert!((soft.occupied[[r, a]] as f64 - column[r]).abs() <= 1e-6, "P_occ({}, {})", r, a);
+                prop_assert!((soft.unknown[[r, a]] as f64 - before).abs() <= 1e-6, "P_unknown({}, {})", r, a);
+                prop_assert!((soft.free[[r, a]] as f64 - (1.0 - before - column[r])).abs() <= 1e-6, "P_free({}, {})", r, a);
             }
         }
     }
@@ -221,6 +243,34 @@ fn first_return_strategy_covers_no_hit() {
     assert!(hits > 0 && misses > 0, "{hits} hits, {misses} no-hits");
 }
 
+/// The shape generator reaches past one 16-column block, including partial last blocks, and
+/// the logits generator reaches its documented bound (sanity of the generators used above).
+#[test]
+fn generators_cover_multi_and_partial_blocks_and_wide_logits() {
+    use proptest::strategy::ValueTree;
+    use radar_ogm::testkit::strategies::logits;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let (mut single, mut multi, mut partial) = (0, 0, 0);
+    for _ in 0..200 {
+        let (a, r) = small_shape().new_tree(&mut runner).unwrap().current();
+        assert!((1..=MAX_SHAPE_AZIMUTH_BINS).contains(&a) && (1..=40).contains(&r), "({a}, {r})");
+        if a <= 16 {
+            single += 1;
+        } else {
+            multi += 1;
+            partial += usize::from(a % 16 != 0);
+        }
+    }
+    println!("200 shapes: {single} single-block, {multi} multi-block ({partial} with a partial last block)");
+    assert!(single > 20 && multi > 50 && partial > 40, "{single} single, {multi} multi, {partial} partial");
+    let mut widest = 0.0f32;
+    for _ in 0..20 {
+        let l = logits(4, 10).new_tree(&mut runner).unwrap().current();
+        widest = l.iter().fold(widest, |m, v| m.max(v.abs()));
+    }
+    assert!(widest > 0.9 * LOGIT_BOUND && widest <= LOGIT_BOUND, "widest logit {widest}");
+}
+
 /// The conformance kit on a real plugin: the CFAR-ISM estimator built through the registry.
 #[test]
 fn cfar_ism_passes_the_conformance_suite() {
@@ -229,5 +279,10 @@ fn cfar_ism_passes_the_conformance_suite() {
     radar_ogm_cfar::register(&mut registry);
     let mut estimator = registry.build_from_json(r#"{"kind": "cfar-ism"}"#, &geometry).unwrap();
     let report = radar_ogm::testkit::check_estimator(estimator.as_mut(), &geometry).unwrap_or_else(|f| panic!("{f}"));
-    assert_eq!(report.frames, 3);
+    let fed = radar_ogm::testkit::ConformanceOptions::default().fixtures.len();
+    assert_eq!(report.frames, fed, "every fixture estimated");
+    println!(
+        "cfar-ism: wall {:?}, targets {:?}, noise no-hit {:?}",
+        report.wall_columns_found, report.target_columns_found, report.noise_columns_no_hit
+    );
 }

@@ -3,9 +3,9 @@
 //! scatterer sets, for both shipped sensors.
 //!
 //! What is compared (noise-free unless stated): for every scatterer, the argmax of the cube in
-//! a window around it (must be the same cell in both), the magnitude there (within
-//! `PEAK_DB`), and every cell within 20 dB of the strongest peak (reported, bounded by
-//! `MAIN_LOBE_DB`). The cube level models the frontend's TDMA correction as ideal; the
+//! a window around it (must be the same cell in both), the magnitude there, and every cell
+//! within 20 dB of the strongest peak, each case held at ≈ 2.5× the figure the crate docs
+//! state for it (`Limits`), and the number of peaks one column off exactly as stated. The cube level models the frontend's TDMA correction as ideal; the
 //! frontend corrects with the Doppler-bin centre and, by default, with the devkit's 1-based
 //! index offset (a residual 2π/(N_tx·N_d) rad per slot even at zero Doppler), which is what
 //! the tolerances absorb. Noise: ADC noise through the frontend has the cube model's floor.
@@ -22,10 +22,26 @@ use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 use radar_ogm_sim::radar::{RadarModel, RadarModelParams};
 use radar_ogm_sim::scatterer::{Scatterer, ScattererKind};
 
-/// Largest peak-magnitude difference allowed, dB.
-const PEAK_DB: f64 = 0.5;
-/// Largest difference allowed on cells within 20 dB of the strongest peak, dB.
-const MAIN_LOBE_DB: f64 = 1.5;
+/// What a case must hold: the worst peak-magnitude difference and the worst difference on cells
+/// within 20 dB of the strongest peak (dB), and how many peaks may sit one column over. Each
+/// case's figures are stated in `radar_ogm_sim::radar` ("TDMA"); the bounds are ≈ 2.5× them.
+struct Limits {
+    peak_db: f64,
+    lobe_db: f64,
+    shifted: usize,
+}
+
+impl Outcome {
+    fn check(&self, case: &str, limits: &Limits) {
+        println!(
+            "{case}: worst peak {:.4} dB (bound {}), worst cell within 20 dB {:.3} dB (bound {}), {} peaks one column off (claimed {})",
+            self.worst_peak_db, limits.peak_db, self.worst_lobe_db, limits.lobe_db, self.shifted, limits.shifted
+        );
+        assert!(self.worst_peak_db < limits.peak_db, "{case}: worst peak {:.4} dB", self.worst_peak_db);
+        assert!(self.worst_lobe_db < limits.lobe_db, "{case}: worst main-lobe cell {:.3} dB", self.worst_lobe_db);
+        assert_eq!(self.shifted, limits.shifted, "{case}: peaks one column off");
+    }
+}
 
 fn at(range: f64, az_deg: f64, el_deg: f64, v_radial: f64, rcs: f64, phase: f64) -> Scatterer {
     let (az, el) = (az_deg.to_radians(), el_deg.to_radians());
@@ -142,7 +158,6 @@ fn compare_with(
             // Magnitudes compared at the model's peak cell.
             let diff = 20.0 * (best_c.0 as f64 / f[[best_c.1, best_c.2, best_c.3]] as f64).log10();
             worst_peak_db = worst_peak_db.max(diff.abs());
-            assert!(diff.abs() < PEAK_DB, "{} {name}: peak {} vs {} ({diff:.3} dB)", g.name(), best_c.0, best_f.0);
         }
         let strongest = f.iter().cloned().fold(0.0f32, f32::max);
         for (x, y) in c.iter().zip(f.iter()) {
@@ -151,7 +166,6 @@ fn compare_with(
                 worst_lobe_db = worst_lobe_db.max(diff.abs());
             }
         }
-        assert!(worst_lobe_db < MAIN_LOBE_DB, "{} {name}: main-lobe cells differ by {worst_lobe_db:.3} dB", g.name());
     }
     Outcome { worst_peak_db, worst_lobe_db, shifted }
 }
@@ -163,16 +177,13 @@ fn cube_level_matches_adc_through_frontend_compact() {
     // 10-element ULA that biases the frontend's azimuth by ≈ 0.2 padded columns (0.03 native
     // bins), enough to move an off-grid peak to the neighbouring column. The cube level
     // models the exact correction, so there one column is tolerated.
-    for (label, params, az_tolerance) in [
-        ("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() }, 0),
-        ("devkit TDMA index", FrontendParams::default(), 1),
-    ] {
-        let o = compare(SensorConfig::compact(), params, az_tolerance);
-        println!(
-            "compact, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB, {} peaks one column off",
-            o.worst_peak_db, o.worst_lobe_db, o.shifted
-        );
-    }
+    // Stated: 0-based within 0.004 dB (0.73 dB on main-lobe cells); devkit 2 of 10 off-grid
+    // peaks one column over, magnitudes within 0.03 dB.
+    let exact = FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() };
+    compare(SensorConfig::compact(), exact, 0)
+        .check("compact, 0-based TDMA index", &Limits { peak_db: 0.01, lobe_db: 1.5, shifted: 0 });
+    compare(SensorConfig::compact(), FrontendParams::default(), 1)
+        .check("compact, devkit TDMA index", &Limits { peak_db: 0.075, lobe_db: 1.5, shifted: 2 });
 }
 
 /// The default sensor errors (per-channel gains, leakage, DC) enter both levels identically on
@@ -180,19 +191,17 @@ fn cube_level_matches_adc_through_frontend_compact() {
 #[test]
 fn cube_level_matches_adc_through_frontend_compact_with_sensor_errors() {
     let params = FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() };
-    let o = compare_with(SensorConfig::compact(), RadarModelParams::default(), params, 0);
-    println!(
-        "compact with channel errors, leakage and DC: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB",
-        o.worst_peak_db, o.worst_lobe_db
+    compare_with(SensorConfig::compact(), RadarModelParams::default(), params, 0).check(
+        "compact with channel errors, leakage and DC, 0-based TDMA index",
+        &Limits { peak_db: 0.01, lobe_db: 1.5, shifted: 0 },
     );
 }
 
+/// Stated: RaDelft peaks in the same cell and within 0.002 dB, cells within 20 dB of the
+/// strongest peak within 0.4 dB (either TDMA index: N_tx·N_d = 1536 makes the devkit offset tiny).
 fn radelft_case(label: &str, params: FrontendParams) {
-    let o = compare(SensorConfig::radelft(), params, 0);
-    println!(
-        "radelft, {label}: worst peak {:.3} dB, worst cell within 20 dB {:.3} dB, {} peaks one column off",
-        o.worst_peak_db, o.worst_lobe_db, o.shifted
-    );
+    compare(SensorConfig::radelft(), params, 0)
+        .check(&format!("radelft, {label}"), &Limits { peak_db: 0.005, lobe_db: 1.0, shifted: 0 });
 }
 
 #[test]
@@ -216,8 +225,15 @@ fn adc_noise_through_frontend_has_the_cube_noise_floor() {
         frontend.process(&adc, &mut chain).unwrap();
         let x = chain.as_slice();
         let mean = x.iter().map(|&v| v as f64).sum::<f64>() / x.len() as f64;
-        println!("{}: frontend noise mean {mean:.4}, model floor {:.4}", sensor.name, model.noise_floor());
-        assert!((mean / model.noise_floor() - 1.0).abs() < 0.02, "{}: {mean} vs {}", sensor.name, model.noise_floor());
+        // Stated (radar/mod.rs, "ADC level"): within 0.2 % on both sensors; held at 0.5 %.
+        let off = (mean / model.noise_floor() - 1.0).abs();
+        println!(
+            "{}: frontend noise mean {mean:.5}, model floor {:.5}: {:.3} % off (bound 0.5 %)",
+            sensor.name,
+            model.noise_floor(),
+            100.0 * off
+        );
+        assert!(off < 0.005, "{}: {mean} vs {} ({:.3} %)", sensor.name, model.noise_floor(), 100.0 * off);
     }
 }
 

@@ -6,7 +6,7 @@
 //!
 //! The ONNX rows run on the tiny random models of `training/export_test_models.py` when Python
 //! (torch) and ONNX Runtime are there; otherwise they must be listed as skipped with the reason
-//! (and with `RADAR_OGM_PYTHON` set, as in `.ci/run`, their absence is a failure).
+//! (and in CI — `CI=true`, as `scripts/test-all.sh` sets — their absence is a failure).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -21,8 +21,9 @@ use radar_ogm_cli::compare::{self, builtin_rows, CompareOptions, Report, SplitKi
 const FRAMES: usize = 8;
 const SCENES: [usize; 3] = [1, 2, 6];
 
+/// In CI a missing prerequisite fails the test (`radar_ogm::testkit::in_ci`).
 fn required() -> bool {
-    std::env::var_os("RADAR_OGM_PYTHON").is_some_and(|v| !v.is_empty())
+    radar_ogm::testkit::in_ci()
 }
 
 fn workspace() -> PathBuf {
@@ -32,7 +33,7 @@ fn workspace() -> PathBuf {
 /// The exported tiny models, renamed to the comparison's file names, or `None` (loud skip).
 fn test_models(root: &Path) -> Option<(PathBuf, PolarGeometry)> {
     if let Err(e) = radar_ogm_onnx::runtime::environment() {
-        assert!(!required(), "RADAR_OGM_PYTHON is set but ONNX Runtime is unavailable: {e}");
+        assert!(!required(), "CI is set but ONNX Runtime is unavailable: {e}");
         eprintln!("\n******** SKIPPED (compare test, ONNX rows run as skipped): ONNX Runtime: {e} ********\n");
         return None;
     }
@@ -54,7 +55,7 @@ fn test_models(root: &Path) -> Option<(PathBuf, PolarGeometry)> {
                 Ok(o) => String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or("").to_string(),
                 Err(e) => e.to_string(),
             };
-            assert!(!required(), "RADAR_OGM_PYTHON is set but the test models could not be exported: {why}");
+            assert!(!required(), "CI is set but the test models could not be exported: {why}");
             eprintln!("\n******** SKIPPED (compare test, ONNX rows run as skipped): export failed: {why} ********\n");
             return None;
         }

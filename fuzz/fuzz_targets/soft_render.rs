@@ -7,9 +7,11 @@
 //!   unknown* per column; a no-hit column all free);
 //! * the one-hot distribution of that first return renders soft exactly to the hard grid.
 //!
-//! Input layout: byte 0 → A = 1 + b % 16, byte 1 → R = 1 + b % 64, then one byte per logit
-//! (A·(R+1) of them, missing bytes read as 0) mapped to [−32, 31.75] in steps of 0.25; some
-//! bytes ≥ 0xF8 become huge (±1e30) or NaN logits, which must be rejected with an error.
+//! Input layout: byte 0 → A = 1 + b % 48 (up to three of soft rendering's 16-column blocks, so
+//! multi-block and partial-block widths occur), byte 1 → R = 1 + b % 64, then one byte per
+//! logit (A·(R+1) of them, missing bytes read as 0) mapped to [−80, 79.375] in steps of 0.625
+//! (the property tests' `LOGIT_BOUND`); bytes 0xFD / 0xFE become huge (±1e30) logits, which
+//! must be accepted, and 0xFF a NaN logit, which must be rejected with an error.
 //!
 //! Run (nightly): `cd fuzz && cargo fuzz run soft_render`. Without cargo-fuzz installed, the
 //! same build by hand: `RUSTFLAGS="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4
@@ -28,7 +30,7 @@ fuzz_target!(|data: &[u8]| {
     if data.len() < 2 {
         return;
     }
-    let azimuth_bins = 1 + data[0] as usize % 16;
+    let azimuth_bins = 1 + data[0] as usize % 48;
     let range_bins = 1 + data[1] as usize % 64;
     let body = &data[2..];
     let mut non_finite = false;
@@ -41,7 +43,7 @@ fuzz_target!(|data: &[u8]| {
                 non_finite = true;
                 f32::NAN
             }
-            _ => (b as f32 - 128.0) * 0.25,
+            _ => (b as f32 - 128.0) * 0.625,
         }
     });
     let dist = match FirstReturnDistribution::from_logits(logits.view()) {

@@ -9,8 +9,19 @@ use radar_ogm_baselines::{
     Oracle,
 };
 
+/// The suite's shape, determinism and buffer checks. No accuracy floor: these estimators do not
+/// read the cube by design (a constant, a per-column prior, the labels), which is exactly what the
+/// floor rejects — `ignoring_the_cube_fails_the_default_floor` shows it does.
 fn strict() -> ConformanceOptions {
-    ConformanceOptions { require_grid_is_hard_render: true, ..ConformanceOptions::default() }
+    ConformanceOptions { require_grid_is_hard_render: true, accuracy: None, ..ConformanceOptions::default() }
+}
+
+#[test]
+fn ignoring_the_cube_fails_the_default_floor() {
+    let g = PolarGeometry::compact();
+    let failure = radar_ogm::testkit::check_estimator(&mut AlwaysNoHit::new(&g), &g).unwrap_err();
+    assert!(failure.failures.iter().all(|f| f.starts_with("accuracy:")), "{failure}");
+    assert!(failure.failures.iter().any(|f| f.contains("wall fixture")), "{failure}");
 }
 
 #[test]

@@ -4,7 +4,9 @@
 //!   noise map with planted targets. The NumPy comparison is `scripts/cfar_numpy_bench.py`,
 //!   which times a sliding-window NumPy implementation and this detector (through
 //!   `radar-ogm detect --power-map … --repeat N`) in one script and prints the ratio.
-//! * `oscfar2d_reference_radelft_rows` — the sort-per-cell reference on a 40-row strip, for scale.
+//! * `oscfar2d_reference_radelft` — the sort-per-cell reference on the **same** 500 × 240 map.
+//!   After the criterion runs both are timed again in this process, interleaved, and the ratio
+//!   is printed (reference / fast), with a check that the two masks are identical.
 //! * `warp_radelft` — one polar warp of a 500 × 240 grid.
 //! * `accumulate25_radelft` — warping and summing 25 stored frames.
 //! * `frame_step_radelft` — the whole per-frame `CfarIsm::estimate` with a full 25-frame history
@@ -73,13 +75,13 @@ fn bench(c: &mut Criterion) {
         b.iter(|| det.detect_into(black_box(map.view()), mask.view_mut()).unwrap())
     });
 
-    let strip = noise_map(40, na, 2);
     let mut group = c.benchmark_group("reference");
     group.sample_size(10);
-    group.bench_function("oscfar2d_reference_radelft_40rows", |b| {
-        b.iter(|| detect_2d_reference(&OsCfar2dParams::default(), black_box(strip.view())).unwrap())
+    group.bench_function("oscfar2d_reference_radelft", |b| {
+        b.iter(|| detect_2d_reference(&OsCfar2dParams::default(), black_box(map.view())).unwrap())
     });
     group.finish();
+    cfar_reference_ratio(&map, &mut det);
 
     let warper = PolarWarper::new(&g);
     let grid = noise_map(nr, na, 3);
@@ -148,16 +150,47 @@ fn bench(c: &mut Criterion) {
         }
         into_ms.push(start.elapsed().as_secs_f64() * 1e3 / per_round as f64);
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     let (a, i) = (median(&mut alloc_ms), median(&mut into_ms));
     println!(
         "radelft frame step, K = 25: estimate {a:.2} ms, estimate_into {i:.2} ms → estimate_into / estimate = {:.3} \
          ({rounds} interleaved rounds of {per_round} frames, medians)",
         i / a
     );
+}
+
+/// The fast 2-D OS-CFAR against the sort-per-cell reference on the same map, interleaved
+/// (3 rounds: one reference call, then the median of 5 fast calls), printing both medians and
+/// the ratio. The masks must be identical.
+fn cfar_reference_ratio(map: &Array2<f32>, det: &mut OsCfar2d) {
+    let params = OsCfar2dParams::default();
+    let mut mask = Array2::from_elem(map.dim(), false);
+    let (mut reference_ms, mut fast_ms) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        let start = Instant::now();
+        let reference = detect_2d_reference(&params, black_box(map.view())).unwrap();
+        reference_ms.push(start.elapsed().as_secs_f64() * 1e3);
+        let mut round = Vec::new();
+        for _ in 0..5 {
+            let start = Instant::now();
+            det.detect_into(black_box(map.view()), mask.view_mut()).unwrap();
+            round.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+        fast_ms.push(median(&mut round));
+        assert_eq!(mask, reference, "fast and reference OS-CFAR masks differ");
+    }
+    let (r, f) = (median(&mut reference_ms), median(&mut fast_ms));
+    println!(
+        "2-D OS-CFAR on the same {}×{} map: reference {r:.1} ms, fast {f:.2} ms → fast is {:.0}× faster \
+         (3 interleaved rounds, medians; masks identical)",
+        map.nrows(),
+        map.ncols(),
+        r / f
+    );
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 fn main() {

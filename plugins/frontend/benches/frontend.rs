@@ -1,7 +1,8 @@
 //! One full RaDelft frame (256 × 128 × 192 complex samples → 500 × 128 × 240 cube) through
 //! the cascade chain, with and without the TDMA correction; then a same-process comparison
 //! with the NumPy implementation in `scripts/frontend_numpy_bench.py` on the same frame
-//! (skipped when Python or NumPy is missing; set `PYTHON` to choose the interpreter).
+//! (skipped, saying why, when Python or NumPy is missing; the interpreter is `RADAR_OGM_PYTHON`,
+//! else `PYTHON`, else the project's `.venv/bin/python`, else `python3`).
 //!
 //! `cargo bench -p radar-ogm-frontend --bench frontend` (add `-- --sample-size 10` to shorten).
 
@@ -73,12 +74,17 @@ fn bench(c: &mut Criterion) {
 
 criterion_group!(benches, bench);
 
+/// The Python of the NumPy baseline: `RADAR_OGM_PYTHON` (as the tests use), else `PYTHON`, else
+/// the project's `.venv` (`scripts/setup-python.sh`), else `python3`.
 fn python() -> String {
-    if let Ok(p) = std::env::var("PYTHON") {
-        return p;
+    for var in ["RADAR_OGM_PYTHON", "PYTHON"] {
+        if let Some(p) = std::env::var_os(var).filter(|p| !p.is_empty()) {
+            return p.to_string_lossy().into_owned();
+        }
     }
-    if Path::new("/work/venv/bin/python").exists() {
-        return "/work/venv/bin/python".into();
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv/bin/python");
+    if venv.exists() {
+        return venv.to_string_lossy().into_owned();
     }
     "python3".into()
 }

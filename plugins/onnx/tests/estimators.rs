@@ -8,7 +8,7 @@ use std::path::Path;
 use common::{cube_from_dra, geometry, max_abs_diff, models, npy};
 use ndarray::{Array3, Ix3};
 use radar_ogm::render::polar::{render_hard, render_soft};
-use radar_ogm::testkit::{check_estimator, check_estimator_with, ConformanceOptions};
+use radar_ogm::testkit::{check_estimator_with, ConformanceOptions};
 use radar_ogm::{
     CellState, Estimate, EstimatorInput, EstimatorRegistry, FirstReturnDistribution, OccupancyEstimator, PolarGeometry,
     RdaCube,
@@ -371,7 +371,9 @@ fn registry_builds_all_four_and_rejects_bad_params() {
 fn conformance_suite() {
     let Some(dir) = models() else { return };
     let g = geometry(dir);
-    let hard = ConformanceOptions { require_grid_is_hard_render: true, ..Default::default() };
+    // No accuracy floor: the test models carry random weights (training/export_test_models.py),
+    // so they answer the fixtures arbitrarily; the floor is for estimators that can read a cube.
+    let hard = ConformanceOptions { require_grid_is_hard_render: true, accuracy: None, ..Default::default() };
     let mut fr = first_return(dir, "first_return.onnx", &g);
     check_estimator_with(&mut fr, &g, &hard).unwrap_or_else(|e| panic!("{e}"));
     let mut pn =
@@ -388,6 +390,8 @@ fn conformance_suite() {
         ..Default::default()
     };
     let mut ism = LearnedIsm::new(&params, &g).unwrap();
-    let report = check_estimator(&mut ism, &g).unwrap_or_else(|e| panic!("{e}"));
+    let untrained = ConformanceOptions { accuracy: None, ..Default::default() };
+    let report = check_estimator_with(&mut ism, &g, &untrained).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.frames, untrained.fixtures.len(), "every fixture estimated");
     assert_eq!(report.with_log_odds, report.frames);
 }

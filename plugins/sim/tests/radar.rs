@@ -318,14 +318,24 @@ fn invisible_scatterers_contribute_nothing() {
     assert!((20.0 * (up / flat).log10() + 6.02).abs() < 0.05, "{} dB at the half width", 20.0 * (up / flat).log10());
 }
 
+/// The crate docs (`radar/mod.rs`, "Truncation") state the measured left-out level: −82.9 dB on
+/// every RaDelft axis and on compact's range axis; compact's Doppler and azimuth windows span the
+/// whole FFT (−∞). Held within 6 dB (2× in amplitude) of the figure, and the −∞ exactly.
 #[test]
 fn psf_truncation_level_is_reported_and_low() {
+    const MEASURED_DB: f64 = -82.9;
+    const BOUND_DB: f64 = MEASURED_DB + 6.0;
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
         let model = RadarModel::new(sensor.clone(), RadarModelParams::default().ideal()).unwrap();
         let levels = model.psf_truncation_db();
-        println!("{}: truncation (range, Doppler, azimuth) {levels:.1?} dB", sensor.name);
+        println!("{}: truncation (range, Doppler, azimuth) {levels:.2?} dB", sensor.name);
         for (axis, level) in ["range", "Doppler", "azimuth"].iter().zip(levels) {
-            assert!(level < -75.0, "{}: {axis} truncation at {level:.1} dB", sensor.name);
+            let whole_fft = sensor.name == "compact" && *axis != "range";
+            if whole_fft {
+                assert_eq!(level, f64::NEG_INFINITY, "{}: {axis} window should span the whole FFT", sensor.name);
+            } else {
+                assert!(level < BOUND_DB, "{}: {axis} truncation at {level:.2} dB ≥ {BOUND_DB} dB", sensor.name);
+            }
         }
     }
 }

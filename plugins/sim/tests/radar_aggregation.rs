@@ -58,31 +58,46 @@ fn aggregated_clutter_matches_the_exact_synthesis() {
     assert_ne!(exact.as_slice(), agg.as_slice(), "aggregation changed nothing");
     let floor = model.noise_floor() as f32;
 
-    // Cells clearly above the noise: the level agrees on average and almost everywhere.
-    let (mut sum_db, mut n, mut big) = (0.0f64, 0usize, 0usize);
+    // Cells clearly above the noise: the level agrees on average and almost everywhere. The
+    // crate docs (`radar/mod.rs`, "Weak-scatterer aggregation") state the measured figures:
+    // mean |dB difference| 0.042 dB, 0.17 % of the cells > 1 dB, none > 3 dB, median and mean
+    // moved by < 0.01 %. Held at ≈ 2.5× each, the 3 dB as stated.
+    let (mut sum_db, mut n, mut big, mut worst_db) = (0.0f64, 0usize, 0usize, 0.0f64);
     for (&e, &a) in exact.as_slice().iter().zip(agg.as_slice()) {
         if e > 3.0 * floor {
             let d = (20.0 * (a as f64 / e as f64).log10()).abs();
             sum_db += d;
             n += 1;
+            worst_db = worst_db.max(d);
             if d > 1.0 {
                 big += 1;
             }
         }
     }
     let mean_db = sum_db / n as f64;
-    println!("{n} cells above 3× the floor: mean |dB difference| {mean_db:.4}, {big} differ by > 1 dB");
+    let big_share = big as f64 / n as f64;
+    println!(
+        "{n} cells above 3× the floor: mean |dB difference| {mean_db:.4} (bound 0.1), {big} ({:.3} %, bound 0.4 %) \
+         differ by > 1 dB, worst {worst_db:.3} dB (bound 3)",
+        100.0 * big_share
+    );
     assert!(n > 500, "only {n} cells above 3× the noise floor");
-    assert!(mean_db < 0.15, "mean |dB difference| {mean_db:.3} over {n} cells above the noise");
-    assert!((big as f64) < 0.01 * n as f64, "{big} of {n} cells differ by > 1 dB");
+    assert!(mean_db < 0.1, "mean |dB difference| {mean_db:.4} over {n} cells above the noise");
+    assert!(big_share < 0.004, "{big} of {n} cells differ by > 1 dB");
+    assert!(worst_db < 3.0, "a cell differs by {worst_db:.3} dB");
 
-    // The noise floor statistics are unchanged: overall median and mean within 1 %.
+    // The noise floor statistics are unchanged: overall median and mean within 0.025 %.
     let (me, ma) = (median(exact.as_slice().to_vec()), median(agg.as_slice().to_vec()));
-    assert!((ma / me - 1.0).abs() < 0.01, "median {me} vs {ma}");
     let mean = |c: &RdaCube| c.as_slice().iter().map(|&x| x as f64).sum::<f64>() / c.as_slice().len() as f64;
     let (mean_e, mean_a) = (mean(&exact), mean(&agg));
-    println!("median {me} vs {ma}, mean {mean_e:.5} vs {mean_a:.5} (floor {floor})");
-    assert!((mean_a / mean_e - 1.0).abs() < 0.01, "mean {mean_e} vs {mean_a}");
+    let (median_move, mean_move) = ((ma as f64 / me as f64 - 1.0).abs(), (mean_a / mean_e - 1.0).abs());
+    println!(
+        "median {me} vs {ma} ({:.4} %), mean {mean_e:.5} vs {mean_a:.5} ({:.4} %) (floor {floor}; bound 0.025 %)",
+        100.0 * median_move,
+        100.0 * mean_move
+    );
+    assert!(median_move < 2.5e-4, "median {me} vs {ma}");
+    assert!(mean_move < 2.5e-4, "mean {mean_e} vs {mean_a}");
 
     // The strong scatterers alone are painted exactly: their frame without clutter is
     // identical with and without aggregation.

@@ -141,7 +141,15 @@ fn conformance_suite() {
     for g in [PolarGeometry::compact(), PolarGeometry::radelft()] {
         let mut est = CfarIsm::new(CfarIsmParams::default(), &g).unwrap();
         let report = check_estimator(&mut est, &g).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(report.frames, ConformanceOptions::default().fixtures.len(), "every fixture estimated");
         assert_eq!(report.with_log_odds, report.frames);
+        println!(
+            "{}: wall {:?}, targets {:?}, noise no-hit {:?} (accuracy floor held)",
+            g.name(),
+            report.wall_columns_found,
+            report.target_columns_found,
+            report.noise_columns_no_hit
+        );
         if g.name() == "radelft" {
             // The second variant differs only in rendering; once on the small grid is enough
             // (keeps the test within the unoptimised test profile's time budget).
@@ -189,3 +197,61 @@ fn estimate_into_equals_estimate_over_a_sequence() {
         assert!(buffer.distribution.is_none() && buffer.log_odds.is_some());
     }
 }
+
+/// A closed-form scene: unit-σ Rayleigh noise (seeded) plus five point targets (magnitude 300,
+/// zero Doppler and its two neighbours) at known cells — one column holds two, of which the
+/// nearer is the first return. The truth is written down by hand: those columns at those
+/// bins, every other column no-hit. One frame (`frames: 1`, no history), no-hit rendered free,
+/// so the grid is the hard render of the first return. Absolute bars on MAE and mIoU (the
+/// measured figures are printed; the bars are ≈ 2–3× the error of the measurement).
+#[test]
+fn point_targets_at_known_ranges_score_an_absolute_bar() {
+    use radar_ogm::metrics::Evaluator;
+    use radar_ogm::testkit::fixtures::SplitMix64;
+    use radar_ogm::{FirstReturn, ValidMask};
+    let g = PolarGeometry::compact();
+    let (r, d, a) = g.cube_shape();
+    // (azimuth column, range bin): column 30 has a target at 40 and one behind it at 95.
+    let targets = [(12usize, 18usize), (30, 40), (30, 95), (45, 70), (57, 110)];
+    let mut rng = SplitMix64(17);
+    let mut data = ndarray::Array3::<f32>::zeros((r, d, a));
+    for v in data.iter_mut() {
+        *v = rng.rayleigh() as f32;
+    }
+    for &(col, bin) in &targets {
+        for dd in [d / 2 - 1, d / 2, d / 2 + 1] {
+            data[[bin, dd, col]] += 300.0;
+        }
+    }
+    let cube = RdaCube::from_array(data, &g).unwrap();
+    let mut truth_bins = vec![r; a];
+    for &(col, bin) in &targets {
+        truth_bins[col] = truth_bins[col].min(bin);
+    }
+    let truth = FirstReturn::new(truth_bins, r).unwrap();
+    let params = CfarIsmParams { frames: 1, no_hit: NoHitRendering::Free, ..CfarIsmParams::default() };
+    let mut est = CfarIsm::new(params, &g).unwrap();
+    let e = est.estimate(&EstimatorInput::new(&cube, 0.0)).unwrap();
+    for &(col, bin) in &targets {
+        if truth.bins()[col] == bin {
+            assert_eq!(e.first_return.bins()[col], bin, "column {col}: the first return is the target at bin {bin}");
+        }
+    }
+    let mask = ValidMask::from_geometry(&g);
+    let m = Evaluator::new(&g, mask).unwrap().frame(&e.grid, &e.first_return, &truth).unwrap();
+    let wrong = (0..a).filter(|&c| g.column_is_valid(c) && e.first_return.bins()[c] != truth.bins()[c]).count();
+    println!(
+        "cfar-ism on {} point targets: MAE {:.3} m, mIoU {:.4} (IoU free {:.4}, unfree {:.4}), {wrong} valid columns wrong",
+        targets.len(),
+        m.mae_m,
+        m.miou,
+        m.iou_free,
+        m.iou_unfree
+    );
+    assert!(m.mae_m < MAE_BAR_M, "MAE {:.3} m ≥ {MAE_BAR_M} m", m.mae_m);
+    assert!(m.miou > MIOU_BAR, "mIoU {:.4} ≤ {MIOU_BAR}", m.miou);
+}
+
+/// Bars of `point_targets_at_known_ranges_score_an_absolute_bar`.
+const MAE_BAR_M: f64 = 1.0;
+const MIOU_BAR: f64 = 0.95;

@@ -30,21 +30,34 @@ pub struct NaiveOptions {
 
 /// Output: cube (R, D, A) magnitude and the devkit-style Doppler fold (R, D).
 pub fn naive_chain(sensor: &SensorConfig, adc: &AdcFrame, opt: NaiveOptions) -> (Array3<f64>, Array2<i16>) {
+    let all: Vec<usize> = (0..sensor.range_crop.len).collect();
+    naive_chain_rows(sensor, adc, opt, &all)
+}
+
+/// The same chain for the listed output range rows only (row i of the result is cube row
+/// `rows[i]`): every stage after the range DFT works per range row, so this is exact, and it
+/// keeps the full-sized RaDelft sensor affordable in the unoptimised test profile.
+pub fn naive_chain_rows(
+    sensor: &SensorConfig,
+    adc: &AdcFrame,
+    opt: NaiveOptions,
+    selected_rows: &[usize],
+) -> (Array3<f64>, Array2<i16>) {
     let n_s = sensor.samples_per_chirp;
     let n_l = sensor.chirp_loops;
     let n_v = sensor.virtual_channels();
     let nr = sensor.range_fft_size;
     let nd = sensor.doppler_fft_size;
     let na = sensor.azimuth_fft_size;
-    let rows = sensor.range_crop.len;
+    let rows = selected_rows.len();
     let n_tx = sensor.tx_slots();
     let rx = sensor.rx_count();
 
     // 1. Range: X[r, l, v] = (1/Nr) Σ_n w[n] x[n, l, v] e^{−j2π k n / Nr}, k = r + crop_start.
     let w_r = hann(n_s);
     let mut range = Array3::<Complex64>::zeros((rows, n_l, n_v));
-    for r in 0..rows {
-        let k = r + sensor.range_crop.start;
+    for (r, &row) in selected_rows.iter().enumerate() {
+        let k = row + sensor.range_crop.start;
         let tw: Vec<Complex64> = (0..n_s).map(|n| cis(-TAU * ((k * n) % nr) as f64 / nr as f64)).collect();
         for l in 0..n_l {
             for v in 0..n_v {

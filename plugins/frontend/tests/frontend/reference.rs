@@ -5,7 +5,7 @@ use radar_ogm::geometry::{BinCrop, VirtualArray};
 use radar_ogm::SensorConfig;
 use radar_ogm_frontend::FrontendParams;
 
-use crate::naive::{naive_chain, NaiveOptions};
+use crate::naive::{naive_chain, naive_chain_rows, NaiveOptions};
 use crate::run_fast;
 use crate::sim::{azimuth_of_column, range_of_row, simulate, Target};
 
@@ -61,6 +61,37 @@ fn compact_without_tdma_matches_naive() {
 fn compact_exact_tdma_index_matches_naive() {
     let params = FrontendParams { tdma_devkit_index_offset: false, ..Default::default() };
     compare(&SensorConfig::compact(), params, NaiveOptions { tdma: true, devkit_offset: false });
+}
+
+/// The full-sized RaDelft sensor (12 TX slots, 16 RX, 256 × 128 × 192 → 500 × 128 × 240, the
+/// devkit's TDMA index): the fast chain against the naive one on 16 output range rows — the
+/// three target rows, both crop edges and eleven spread between — which covers every Doppler
+/// bin, every azimuth column and the TDMA test of each of those rows.
+#[test]
+fn radelft_matches_naive_on_sampled_rows() {
+    let sensor = SensorConfig::radelft();
+    let adc = frame(&sensor);
+    let (fast, fast_fold) = run_fast(&sensor, FrontendParams::default(), &adc);
+    let rows_total = sensor.range_crop.len;
+    let mut rows: Vec<usize> = [0.16, 0.45, 0.7].iter().map(|f| (f * rows_total as f64).round() as usize).collect();
+    rows.extend([0, rows_total - 1]);
+    rows.extend((1..12).map(|i| i * rows_total / 12 + 7));
+    rows.sort_unstable();
+    rows.dedup();
+    let (slow, slow_fold) = naive_chain_rows(&sensor, &adc, NaiveOptions { tdma: true, devkit_offset: true }, &rows);
+    let peak = slow.iter().cloned().fold(0.0f64, f64::max);
+    assert!(peak > 0.0);
+    let (mut worst, mut fold_mismatch) = (0.0f64, 0usize);
+    for (i, &row) in rows.iter().enumerate() {
+        let f = fast.view();
+        for ((d, a), s) in slow.index_axis(ndarray::Axis(0), i).indexed_iter() {
+            worst = worst.max((f[[row, d, a]] as f64 - s).abs() / peak);
+        }
+        fold_mismatch += (0..sensor.doppler_fft_size).filter(|&d| fast_fold[[row, d]] != slow_fold[[i, d]]).count();
+    }
+    println!("radelft, {} rows: max |fast − naive| / peak = {worst:.3e}, {fold_mismatch} fold cells differ", rows.len());
+    assert!(worst <= 1e-4, "radelft: max |fast − naive| / peak = {worst:.3e}");
+    assert_eq!(fold_mismatch, 0, "radelft: Doppler-fold cells differ");
 }
 
 /// An odd-sized sensor: even TX count (4), odd and non-power-of-two FFT sizes, zero padding on every

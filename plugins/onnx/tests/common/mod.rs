@@ -3,8 +3,9 @@
 //! Models are exported by `training/export_test_models.py` (random weights, tiny geometry)
 //! with the Python of `RADAR_OGM_PYTHON`, else the project `.venv`, else `python3`. Where
 //! Python (with torch and radar_ogm_train) or ONNX Runtime is missing, a test prints a loud
-//! SKIPPED line and returns — unless `RADAR_OGM_PYTHON` is set (`.ci/run`, via
-//! `scripts/test-all.sh`), where absence is a failure.
+//! SKIPPED line and returns — unless it runs in CI (`CI=true`, exported by
+//! `scripts/test-all.sh`, hence `.ci/run`), where absence is a failure
+//! (`radar_ogm::testkit::prerequisite_missing`).
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -18,16 +19,8 @@ pub fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("workspace root")
 }
 
-fn required() -> bool {
-    std::env::var_os("RADAR_OGM_PYTHON").is_some_and(|v| !v.is_empty())
-}
-
 pub fn skip(what: &str) {
-    assert!(!required(), "RADAR_OGM_PYTHON is set, so this test must run, but {what}");
-    // Written to the stderr handle, not through `eprintln!`, so libtest's capture of passing
-    // tests does not hide it.
-    use std::io::Write;
-    let _ = writeln!(std::io::stderr(), "\n******** SKIPPED (radar-ogm-onnx test): {what} ********\n");
+    radar_ogm::testkit::prerequisite_missing("radar-ogm-onnx test", what);
 }
 
 fn python() -> Option<PathBuf> {
