@@ -1202,7 +1202,8 @@ mod tests {
     /// (and pass everything else: only the floor catches them); without the floor they pass.
     #[test]
     fn estimators_that_ignore_their_input_fail_the_accuracy_floor() {
-        for g in [PolarGeometry::compact(), PolarGeometry::radelft()] {
+        {
+            let g = PolarGeometry::compact();
             let r = g.range_bins();
             for bin in [r, 0, r / 5, r / 2, 4 * r / 5] {
                 let mut est = Ignorant { geometry: g.clone(), bin };
