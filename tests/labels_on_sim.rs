@@ -12,7 +12,7 @@
 //!   frames (350 simulated sweeps; the presets run in parallel, the LiDAR ray casting
 //!   dominates).
 //! - `miss_causes_per_preset`: counts the cause of every disagreeing column. In the default
-//!   suite it runs on the worst preset (mixed) over 4 frames and checks that its counts are
+//!   suite it runs on open-road over 6 frames (10 misses) and checks that its counts are
 //!   the criterion's (every miss has one cause, as many misses as the score counts, none caused
 //!   by the crop); `RADAR_OGM_SIM_PRESET=all` (or a preset name) and `RADAR_OGM_SIM_FRAMES`
 //!   widen it into the whole-scene diagnostic that produced the figures below.
@@ -278,13 +278,14 @@ fn miss_causes(preset: Preset, frames: usize, geometry: &str) -> (usize, usize, 
     (columns, misses, causes)
 }
 
-/// Diagnostic: the cause of every disagreeing column, counted per preset. Default: mixed (the
-/// worst preset), 4 frames; `RADAR_OGM_SIM_PRESET` = a preset name or `all`, and
+/// Diagnostic: the cause of every disagreeing column, counted per preset. Default: open-road,
+/// 6 frames (it has misses there); `RADAR_OGM_SIM_PRESET` = a preset name or `all`, and
 /// `RADAR_OGM_SIM_FRAMES`, widen it. Its counts must be the criterion's own.
 #[test]
 fn miss_causes_per_preset() {
-    let only = std::env::var("RADAR_OGM_SIM_PRESET").unwrap_or_else(|_| "mixed".into());
-    let frames = std::env::var("RADAR_OGM_SIM_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(4);
+    let default_run = std::env::var_os("RADAR_OGM_SIM_PRESET").is_none();
+    let only = std::env::var("RADAR_OGM_SIM_PRESET").unwrap_or_else(|_| "open-road".into());
+    let frames = std::env::var("RADAR_OGM_SIM_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(6);
     let geometry = geometry_from_env();
     let mut ran = 0;
     for preset in Preset::ALL {
@@ -300,6 +301,12 @@ fn miss_causes_per_preset() {
         );
         for (c, n) in &causes {
             println!("    {n:5}  {c}");
+        }
+        // Measured on the default run (open-road, 6 frames, seed 11): 10 of 324 columns, 9 hedge
+        // points below the band and 1 tree crown inside it — so the checks below have misses to
+        // count.
+        if default_run {
+            assert!(misses > 0, "the default run should meet disagreeing columns to classify");
         }
         // Every miss has exactly one cause, and the diagnostic counts what the criterion counts.
         assert_eq!(causes.values().sum::<usize>(), misses, "{preset:?}: {causes:?}");

@@ -178,7 +178,8 @@ fn cube_level_matches_adc_through_frontend_compact() {
     // bins), enough to move an off-grid peak to the neighbouring column. The cube level
     // models the exact correction, so there one column is tolerated.
     // Stated: 0-based within 0.004 dB (0.73 dB on main-lobe cells); devkit 2 of 10 off-grid
-    // peaks one column over, magnitudes within 0.03 dB.
+    // peaks one column over, magnitudes within 0.03 dB (main-lobe cells measured 1.42 dB: the
+    // earlier 1.5 dB bound is kept, tighter than 2.5×).
     let exact = FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() };
     compare(SensorConfig::compact(), exact, 0)
         .check("compact, 0-based TDMA index", &Limits { peak_db: 0.01, lobe_db: 1.5, shifted: 0 });
@@ -198,20 +199,21 @@ fn cube_level_matches_adc_through_frontend_compact_with_sensor_errors() {
 }
 
 /// Stated: RaDelft peaks in the same cell and within 0.002 dB, cells within 20 dB of the
-/// strongest peak within 0.4 dB (either TDMA index: N_tx·N_d = 1536 makes the devkit offset tiny).
-fn radelft_case(label: &str, params: FrontendParams) {
-    compare(SensorConfig::radelft(), params, 0)
-        .check(&format!("radelft, {label}"), &Limits { peak_db: 0.005, lobe_db: 1.0, shifted: 0 });
+/// strongest peak within 0.4 dB (devkit index, measured 0.0022 / 0.394 dB); the exact 0-based
+/// index measured 0.0005 / 0.189 dB.
+fn radelft_case(label: &str, params: FrontendParams, limits: &Limits) {
+    compare(SensorConfig::radelft(), params, 0).check(&format!("radelft, {label}"), limits);
 }
 
 #[test]
 fn cube_level_matches_adc_through_frontend_radelft_devkit_tdma() {
-    radelft_case("devkit TDMA index", FrontendParams::default());
+    radelft_case("devkit TDMA index", FrontendParams::default(), &Limits { peak_db: 0.005, lobe_db: 1.0, shifted: 0 });
 }
 
 #[test]
 fn cube_level_matches_adc_through_frontend_radelft_exact_tdma() {
-    radelft_case("0-based TDMA index", FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() });
+    let params = FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() };
+    radelft_case("0-based TDMA index", params, &Limits { peak_db: 0.0015, lobe_db: 0.5, shifted: 0 });
 }
 
 #[test]

@@ -532,8 +532,13 @@ fn frontend_ti_capture_honours_and_checks_frames() {
         fails(frontend(bad, &never), &["--frames", bad]);
         assert!(!never.exists(), "--frames {bad}: output folder created");
     }
-    // `--frames` without a capture is a usage error (clap, exit code 2).
-    assert_eq!(run(["frontend", "--adc", "x.npy", "--frames", "0..1", "--out", "y"]).code, Some(2));
+    // `--frames` without a capture is refused before anything is read.
+    let never = tmp.path().join("never.npy");
+    fails(
+        [OsStr::new("frontend"), OsStr::new("--adc"), p(&tmp.path().join("x.npy")), OsStr::new("--frames"), OsStr::new("0..1"), OsStr::new("--out"), p(&never)],
+        &["--frames", "--ti-capture"],
+    );
+    assert!(!never.exists());
 }
 
 /// A synthetic LiDAR scan: a flat ground grid 1.7 m below the sensor and a 1 m-high box.
