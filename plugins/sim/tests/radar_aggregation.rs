@@ -60,8 +60,8 @@ fn aggregated_clutter_matches_the_exact_synthesis() {
 
     // Cells clearly above the noise: the level agrees on average and almost everywhere. The
     // crate docs (`radar/mod.rs`, "Weak-scatterer aggregation") state the measured figures:
-    // mean |dB difference| 0.042 dB, 0.17 % of the cells > 1 dB, none > 3 dB, median and mean
-    // moved by < 0.01 %. Held at ≈ 2.5× each, the 3 dB as stated.
+    // mean |dB difference| 0.039 dB, 0.15 % of the cells > 1 dB, worst 2.1 dB (none > 3 dB),
+    // median and mean moved by 0.005 % and 0.008 %. Held at ≈ 2.5× each, the 3 dB as stated.
     let (mut sum_db, mut n, mut big, mut worst_db) = (0.0f64, 0usize, 0usize, 0.0f64);
     for (&e, &a) in exact.as_slice().iter().zip(agg.as_slice()) {
         if e > 3.0 * floor {

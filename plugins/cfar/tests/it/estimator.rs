@@ -202,8 +202,10 @@ fn estimate_into_equals_estimate_over_a_sequence() {
 /// zero Doppler and its two neighbours) at known cells — one column holds two, of which the
 /// nearer is the first return. The truth is written down by hand: those columns at those
 /// bins, every other column no-hit. One frame (`frames: 1`, no history), no-hit rendered free,
-/// so the grid is the hard render of the first return. Absolute bars on MAE and mIoU (the
-/// measured figures are printed; the bars are ≈ 2–3× the error of the measurement).
+/// so the grid is the hard render of the first return. Each target column's first return lies
+/// within the ISM's σ = 2 range bins before the target (the occupied Gaussian reaches the
+/// threshold there), and absolute bars hold MAE and mIoU (the measured figures are printed;
+/// the bars are ≈ 2–3× the error measured).
 #[test]
 fn point_targets_at_known_ranges_score_an_absolute_bar() {
     use radar_ogm::metrics::Evaluator;
@@ -232,9 +234,11 @@ fn point_targets_at_known_ranges_score_an_absolute_bar() {
     let params = CfarIsmParams { frames: 1, no_hit: NoHitRendering::Free, ..CfarIsmParams::default() };
     let mut est = CfarIsm::new(params, &g).unwrap();
     let e = est.estimate(&EstimatorInput::new(&cube, 0.0)).unwrap();
+    let sigma = CfarIsmParams::default().ism.occupied_sigma_bins as usize;
     for &(col, bin) in &targets {
         if truth.bins()[col] == bin {
-            assert_eq!(e.first_return.bins()[col], bin, "column {col}: the first return is the target at bin {bin}");
+            let got = e.first_return.bins()[col];
+            assert!(got <= bin && bin - got <= sigma, "column {col}: first return {got}, the target is at bin {bin}");
         }
     }
     let mask = ValidMask::from_geometry(&g);
@@ -252,6 +256,8 @@ fn point_targets_at_known_ranges_score_an_absolute_bar() {
     assert!(m.miou > MIOU_BAR, "mIoU {:.4} ≤ {MIOU_BAR}", m.miou);
 }
 
-/// Bars of `point_targets_at_known_ranges_score_an_absolute_bar`.
-const MAE_BAR_M: f64 = 1.0;
-const MIOU_BAR: f64 = 0.95;
+/// Bars of `point_targets_at_known_ranges_score_an_absolute_bar`: measured MAE 0.022 m and mIoU
+/// 0.9940 (three target columns answer one bin early, within the ISM's σ), held at ≈ 2.5× the
+/// error. Always no-hit on the same scene would miss all four target columns.
+const MAE_BAR_M: f64 = 0.06;
+const MIOU_BAR: f64 = 0.985;

@@ -96,12 +96,14 @@
 //! within 0.004 dB (0.73 dB on main-lobe cells); compact with the devkit index (N_tx·N_d is
 //! only 96 there, so the offset is a 2π/96-per-slot ramp across the 10-element ULA) shifts
 //! the frontend's azimuth by ≈ 0.2 padded columns: 2 of 10 off-grid peaks land one column
-//! over, magnitudes within 0.03 dB. Wrong hypotheses at low SNR are not modelled.
+//! over, magnitudes within 0.03 dB. The test prints each figure and holds it at ≈ 2.5× (the
+//! count of shifted peaks exactly). Wrong hypotheses at low SNR are not modelled.
 //!
 //! **Truncation.** A scatterer's PSF is evaluated only where it matters: per axis at most
 //! `psf_max_half_width_bins` native bins (default 16: the left-out level, reported by
 //! [`RadarModel::psf_truncation_db`], is −82.9 dB on every RaDelft axis and on compact's range
-//! axis; compact's Doppler and azimuth windows then span the whole FFT, nothing is left out),
+//! axis; compact's Doppler and azimuth windows then span the whole FFT, nothing is left out —
+//! `tests/radar.rs` holds both, the level within 6 dB),
 //! and narrower where the envelope falls below
 //! `psf_noise_cutoff` × the cube noise std (default 0.1, i.e. 20 dB below the noise): the
 //! Doppler window is chosen per range row and the azimuth window per (row, Doppler) pair from
@@ -133,9 +135,10 @@
 //! scatterers (cars, poles, walls, kerbs, near road patches: anything above the threshold) are
 //! painted exactly, and noise-free models (σ_c = 0) never aggregate. Measured
 //! (`tests/radar_aggregation.rs`, compact, 6 000 scatterers of which 90 % road clutter, same
-//! noise): over the 24 463 cells above 3× the noise floor the mean |dB difference| to the exact
-//! synthesis is 0.042 dB, 41 of them (0.17 %) differ by more than 1 dB and none by more than
-//! 3 dB, and the cube's median and mean move by < 0.01 %.
+//! noise): over the 27 038 cells above 3× the noise floor the mean |dB difference| to the exact
+//! synthesis is 0.039 dB, 41 of them (0.15 %) differ by more than 1 dB, the worst by 2.1 dB
+//! (none by more than 3 dB), and the cube's median and mean move by < 0.01 % (0.005 %, 0.008 %);
+//! the test holds ≈ 2.5× each (mean 0.1 dB, 0.4 %, 0.025 %) and the 3 dB as stated.
 //!
 //! **Parallelism and determinism.** Range rows are processed in parallel (rayon); each row
 //! sums its scatterers in list order and draws its noise from its own xoshiro256++ stream
@@ -151,7 +154,7 @@
 //! sample index). Through a direct-DFT chain with the ideal TDMA correction it equals the
 //! cube-level complex cube to < 1e-4 of the peak (`plugins/sim/tests/radar_psf.rs`); through
 //! the frontend, see "TDMA" above. Its noise through the frontend has the cube model's floor
-//! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`).
+//! within 0.2 % (both sensors, `tests/sim_frontend_agreement.rs`, held at 0.5 %).
 //!
 //! # Cost (criterion `benches/radar.rs`, release, 2 cores shared with other builds)
 //! Criterion medians under a machine load of ≈ 3–9 on the 2 cores (numbers vary by tens of %
