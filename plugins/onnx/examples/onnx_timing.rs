@@ -6,7 +6,8 @@
 //! onnx_timing time DIR THREADS ITERS                time the models in DIR (see below)
 //! ```
 //!
-//! `time` loads every model of DIR that exists among `first_return.onnx`, `polarnet.onnx`,
+//! `time` loads every model of DIR that exists among `first_return.onnx`,
+//! `first_return_doppler_max.onnx`, `polarnet.onnx`,
 //! `temporal_encoder.onnx` / `temporal_fusion_head.onnx` (with their `.parity_input.npy`),
 //! and prints one JSON line per measurement: the median wall time of ITERS runs (after 3
 //! warm-up runs) of the bare model (`OnnxModel::run` on the parity input) and of the
@@ -19,7 +20,7 @@ use std::time::Instant;
 use ndarray::{Array3, ArrayD, Ix3};
 use radar_ogm::{Estimate, EstimatorInput, OccupancyEstimator, PolarGeometry, RdaCube};
 use radar_ogm_onnx::{
-    FirstReturnEstimator, FirstReturnParams, ModelKind, OnnxModel, PolarNetEstimator, PolarNetParams, SessionParams,
+    FirstReturnEstimator, FirstReturnParams, ModelKind, OnnxModel, PolarNetEstimator, PolarNetParams, SessionParams, ThreadPool,
     TemporalEstimator, TemporalParams,
 };
 
@@ -57,15 +58,18 @@ fn line(what: &str, model: &Path, threads: usize, ms: f64) {
 fn time(dir: &Path, threads: usize, iters: usize) -> AnyResult<()> {
     let g: PolarGeometry = serde_json::from_str(&std::fs::read_to_string(dir.join("geometry.json"))?)?;
     let session = SessionParams { intra_threads: threads, ..SessionParams::default() };
-    let fr = dir.join("first_return.onnx");
-    if fr.exists() {
+    for stem in ["first_return", "first_return_doppler_max"] {
+        let fr = dir.join(format!("{stem}.onnx"));
+        if !fr.exists() {
+            continue;
+        }
         let mut m = OnnxModel::load(&fr, ModelKind::FirstReturn, &g, &session)?;
-        let x = npy(&dir.join("first_return.parity_input.npy"))?;
+        let x = npy(&dir.join(format!("{stem}.parity_input.npy")))?;
         let x = x.as_slice().ok_or("parity input not contiguous")?;
         line("model", &fr, threads, median_ms(iters, || m.run(x).map(|_| ()).map_err(Into::into))?);
         let params = FirstReturnParams { model: fr.clone(), session: session.clone(), ..Default::default() };
         let mut est = FirstReturnEstimator::new(&params, &g)?;
-        let cube = cube_from_parity(dir, "first_return", &g)?;
+        let cube = cube_from_parity(dir, stem, &g)?;
         let mut out = Estimate::empty(&g);
         let input = EstimatorInput::new(&cube, 0.0);
         line("estimator", &fr, threads, median_ms(iters, || Ok(est.estimate_into(&input, &mut out)?))?);
@@ -96,12 +100,35 @@ fn time(dir: &Path, threads: usize, iters: usize) -> AnyResult<()> {
             let x = x.as_slice().ok_or("parity input not contiguous")?;
             line("model", path, threads, median_ms(iters, || m.run(x).map(|_| ()).map_err(Into::into))?);
         }
+        // The thesis' no-cache temporal model: all three frames re-encoded, then the head.
+        // Two sessions alternate here as in the streaming estimator: spinning off, as there.
+        let quiet = SessionParams { intra_spinning: false, ..session.clone() };
+        let mut me = OnnxModel::load(&enc, ModelKind::TemporalEncoder, &g, &quiet)?;
+        let mut mh = OnnxModel::load(&head, ModelKind::TemporalFusionHead, &g, &quiet)?;
+        let xe = npy(&dir.join("temporal_encoder.parity_input.npy"))?;
+        let xe = xe.as_slice().ok_or("parity input not contiguous")?;
+        let xh = npy(&dir.join("temporal_fusion_head.parity_input.npy"))?;
+        let xh = xh.as_slice().ok_or("parity input not contiguous")?;
+        let ms = median_ms(iters, || {
+            for _ in 0..3 {
+                me.run(xe)?;
+            }
+            mh.run(xh)?;
+            Ok(())
+        })?;
+        line("no-cache", &head, threads, ms);
+        drop((me, mh));
         let cube = cube_from_parity(dir, "temporal_encoder", &g)?;
-        for (what, spinning) in [("estimator-streaming", false), ("estimator-streaming-spinning", true)] {
+        let shared = SessionParams { intra_threads: 0, thread_pool: ThreadPool::Shared, ..session.clone() };
+        for (what, session) in [
+            ("estimator-streaming", SessionParams { intra_spinning: false, ..session.clone() }),
+            ("estimator-streaming-spinning", SessionParams { intra_spinning: true, ..session.clone() }),
+            ("estimator-streaming-shared", shared),
+        ] {
             let params = TemporalParams {
                 encoder: enc.clone(),
                 fusion_head: head.clone(),
-                session: SessionParams { intra_spinning: spinning, ..session.clone() },
+                session,
                 max_gap_s: 1e9,
                 ..Default::default()
             };

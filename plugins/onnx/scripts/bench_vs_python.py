@@ -62,6 +62,14 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "target" / "onnx-bench")
     ap.add_argument("--rust-bin", type=Path, default=ROOT / "target" / "release" / "examples" / "onnx_timing")
     ap.add_argument("--kinds", default="first_return,polarnet,temporal")
+    ap.add_argument("--models", type=Path, default=None,
+                    help="time the trained models of this folder (e.g. models/: every "
+                         "first_return*, polarnet, temporal_* .onnx with its parity input) "
+                         "instead of random-weight exports")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="alternate Python and Rust this many times; ratios are per round "
+                         "(Rust / the faster of the Python runs before and after it), then the "
+                         "median over rounds")
     args = ap.parse_args()
     if not args.rust_bin.exists():
         sys.exit(f"{args.rust_bin} missing: run `cargo build --release -p radar-ogm-onnx --example onnx_timing`")
@@ -74,12 +82,32 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     prefix = "radelft_" if args.geometry == "radelft" else ""
     files = []
-    for kind in args.kinds.split(","):
-        cfg = json.loads((ROOT / "training" / "configs" / f"{prefix}{kind}.json").read_text())
-        model = build_model(cfg["model"], geo).eval()
-        files += export_trained(model, out, kind, geo, {"weights": "random", "config": cfg.get("name")},
-                                geometry_json=geo_json)
+    if args.models is not None:
+        out = args.out / f"{args.geometry}-trained"
+        out.mkdir(parents=True, exist_ok=True)
+        subprocess.run([str(args.rust_bin), "geometry", args.geometry, str(out / "geometry.json")], check=True)
+        for stem in ["first_return", "first_return_doppler_max", "polarnet", "temporal_encoder",
+                     "temporal_fusion_head"]:
+            src = args.models / f"{stem}.onnx"
+            if not src.exists():
+                continue
+            for suffix in (".onnx", ".parity_input.npy"):
+                dst = out / f"{stem}{suffix}"
+                dst.unlink(missing_ok=True)
+                dst.symlink_to((args.models / f"{stem}{suffix}").resolve())
+            files.append(out / f"{stem}.onnx")
+        if not files:
+            sys.exit(f"no model of {args.models} to time")
+    else:
+        for stale in out.glob("*.onnx"):  # the Rust side times every model of the folder
+            stale.unlink()
+        for kind in args.kinds.split(","):
+            cfg = json.loads((ROOT / "training" / "configs" / f"{prefix}{kind}.json").read_text())
+            model = build_model(cfg["model"], geo).eval()
+            files += export_trained(model, out, kind, geo, {"weights": "random", "config": cfg.get("name")},
+                                    geometry_json=geo_json)
     env = dict(os.environ)
+    env["RADAR_OGM_ORT_SHARED_THREADS"] = str(args.threads)  # the shared pool, as many threads
 
     def py_all() -> dict[str, float]:
         res = {}
@@ -88,30 +116,47 @@ def main() -> None:
             res[p.name] = python_ms(p, x, args.threads, args.iters)
         return res
 
-    py1 = py_all()
-    rust = subprocess.run([str(args.rust_bin), "time", str(out), str(args.threads), str(args.iters)], check=True,
-                          capture_output=True, text=True, env=env)
-    py2 = py_all()
-    rows = [json.loads(line) for line in rust.stdout.splitlines() if line.startswith("{")]
+    py_runs = [py_all()]
+    rust_runs = []
+    for _ in range(args.rounds):
+        rust = subprocess.run([str(args.rust_bin), "time", str(out), str(args.threads), str(args.iters)],
+                              check=True, capture_output=True, text=True, env=env)
+        rust_runs.append([json.loads(line) for line in rust.stdout.splitlines() if line.startswith("{")])
+        py_runs.append(py_all())
     print(f"geometry {args.geometry} (R {geo.range_bins}, D {geo.doppler_bins}, A {geo.azimuth_bins}), "
-          f"intra-op threads {args.threads}, {args.iters} runs, median ms; onnxruntime {ort.__version__}; "
-          f"cpus {os.cpu_count()}, load avg {os.getloadavg()[0]:.2f}")
-    print(f"{'what':<22} {'model':<28} {'python#1':>9} {'python#2':>9} {'rust':>9} {'rust/py(min)':>13}")
-    est = {}
-    for r in rows:
-        name = Path(r["model"]).name
-        if r["what"] == "model":
-            lo = min(py1[name], py2[name])
-            print(f"{'model run':<22} {name:<28} {py1[name]:9.3f} {py2[name]:9.3f} {r['ms']:9.3f} {r['ms'] / lo:13.3f}")
-        else:
-            est[(r["what"], name)] = r["ms"]
-            print(f"{r['what']:<22} {name:<28} {'':>9} {'':>9} {r['ms']:9.3f}   (cube → grid, {1e3 / r['ms']:.1f} frames/s)")
-    single = est.get(("estimator", "first_return.onnx"))
-    for key in ("estimator-streaming", "estimator-streaming-spinning"):
-        stream = est.get((key, "temporal_fusion_head.onnx"))
-        if single and stream:
-            print(f"{key} per frame / first-return estimator per frame: {stream / single:.3f} "
-                  f"(no-cache would run the encoder 3×)")
+          f"{'trained models of ' + str(args.models) if args.models else 'random-weight models'}, "
+          f"intra-op threads {args.threads}, {args.iters} runs per measurement, {args.rounds} rounds, "
+          f"median ms; onnxruntime {ort.__version__}; cpus {os.cpu_count()}, "
+          f"load avg {os.getloadavg()[0]:.2f}")
+    print(f"{'what':<22} {'model':<32} {'python':>9} {'rust':>9} {'rust/py':>8}  per-round rust/py")
+    est: dict[tuple[str, str], list[float]] = {}
+    models_rust: dict[str, list[float]] = {}
+    ratios: dict[str, list[float]] = {}
+    for k, rows in enumerate(rust_runs):
+        for r in rows:
+            name = Path(r["model"]).name
+            if r["what"] == "model":
+                lo = min(py_runs[k][name], py_runs[k + 1][name])
+                models_rust.setdefault(name, []).append(r["ms"])
+                ratios.setdefault(name, []).append(r["ms"] / lo)
+            else:
+                est.setdefault((r["what"], name), []).append(r["ms"])
+    for name, rs in models_rust.items():
+        py = statistics.median(p[name] for p in py_runs)
+        per = " ".join(f"{x:.3f}" for x in ratios[name])
+        print(f"{'model run':<22} {name:<32} {py:9.3f} {statistics.median(rs):9.3f} "
+              f"{statistics.median(ratios[name]):8.3f}  {per}")
+    med = {k: statistics.median(v) for k, v in est.items()}
+    for (what, name), ms in med.items():
+        note = f"(cube → grid, {1e3 / ms:.1f} frames/s)" if what == "estimator" else ""
+        print(f"{what:<22} {name:<32} {'':>9} {ms:9.3f} {'':>8}  {note}")
+    single = med.get(("estimator", "first_return.onnx"))
+    if single:
+        for key in ("estimator-streaming", "estimator-streaming-spinning", "estimator-streaming-shared",
+                    "no-cache"):
+            stream = med.get((key, "temporal_fusion_head.onnx"))
+            if stream:
+                print(f"temporal {key} per frame / first-return estimator per frame: {stream / single:.3f}")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ pub use first_return::{FirstReturnEstimator, FirstReturnParams, FIRST_RETURN};
 pub use learned_ism::{InnerEstimator, LearnedIsm, LearnedIsmParams, LEARNED_ISM};
 pub use model::{ModelKind, OnnxModel};
 pub use polarnet::{PolarNetEstimator, PolarNetParams, POLARNET};
-pub use runtime::{ExecutionProvider, OptimizationLevel, SessionParams};
+pub use runtime::{ExecutionProvider, OptimizationLevel, SessionParams, ThreadPool, SHARED_THREADS_ENV};
 pub use temporal::{TemporalEstimator, TemporalParams, TEMPORAL};
 
 use radar_ogm::estimator::params_from_json;

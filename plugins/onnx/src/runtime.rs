@@ -172,8 +172,17 @@ fn load() -> std::result::Result<Loaded, (String, String)> {
         // cross into the caller.
         let attempt = std::panic::catch_unwind(|| -> std::result::Result<ort::environment::Environment, String> {
             let builder = ort::init_from(&path).map_err(|e| e.to_string())?;
-            let environment =
-                builder.with_name("radar-ogm").with_telemetry(false).build().map_err(|e| e.to_string())?;
+            let pool = ort::environment::GlobalThreadPoolOptions::default()
+                .with_intra_threads(shared_pool_threads())
+                .and_then(|o| o.with_inter_threads(1))
+                .and_then(|o| o.with_spin_control(true))
+                .map_err(|e| e.to_string())?;
+            let environment = builder
+                .with_name("radar-ogm")
+                .with_telemetry(false)
+                .with_global_thread_pool(pool)
+                .build()
+                .map_err(|e| e.to_string())?;
             Ok(environment)
         });
         match attempt {
@@ -194,6 +203,26 @@ fn load() -> std::result::Result<Loaded, (String, String)> {
         }
     }
     Err((last_reason, tried.join("; ")))
+}
+
+/// The environment variable that sizes the process-wide shared intra-op pool
+/// ([`ThreadPool::Shared`]); unset, empty or `0` means ONNX Runtime's default (one thread per
+/// physical core).
+pub const SHARED_THREADS_ENV: &str = "RADAR_OGM_ORT_SHARED_THREADS";
+
+/// Intra-op threads of the shared pool, from [`SHARED_THREADS_ENV`] (0 = ONNX Runtime's default).
+/// A value that is not a number up to [`MAX_THREADS`] is ignored with a warning.
+pub fn shared_pool_threads() -> usize {
+    match std::env::var(SHARED_THREADS_ENV) {
+        Ok(v) if !v.trim().is_empty() => match v.trim().parse::<usize>() {
+            Ok(n) if n <= MAX_THREADS => n,
+            _ => {
+                log::warn!("{SHARED_THREADS_ENV}={v:?} is not a thread count 0..={MAX_THREADS}; using the default");
+                0
+            }
+        },
+        _ => 0,
+    }
 }
 
 /// The process-wide ONNX Runtime environment, loading the library on first use.
@@ -277,6 +306,23 @@ pub struct SessionParams {
     /// encoder and head): a finished session's spinning threads otherwise steal the next
     /// one's cores.
     pub intra_spinning: bool,
+    /// Whose intra-op threads run the session: its own pool (default; sized by
+    /// `intra_threads`, spinning per `intra_spinning`) or the process-wide shared pool (sized
+    /// by [`SHARED_THREADS_ENV`], spinning on; `intra_threads` must then be 0 and
+    /// `intra_spinning` is not used). Sessions that run back to back — the temporal
+    /// estimator's encoder and head — share threads without stealing each other's cores.
+    pub thread_pool: ThreadPool,
+}
+
+/// Which intra-op thread pool a session uses (see [`SessionParams::thread_pool`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ThreadPool {
+    /// The session's own pool.
+    #[default]
+    Own,
+    /// The process-wide pool shared by every session that asks for it.
+    Shared,
 }
 
 impl Default for SessionParams {
@@ -286,6 +332,7 @@ impl Default for SessionParams {
             optimization: OptimizationLevel::All,
             execution_providers: vec![ExecutionProvider::Cpu],
             intra_spinning: true,
+            thread_pool: ThreadPool::Own,
         }
     }
 }
@@ -300,6 +347,16 @@ impl SessionParams {
             return Err(OnnxError::params(
                 format!("{prefix}.intra_threads"),
                 format!("{} exceeds {MAX_THREADS}", self.intra_threads),
+            ));
+        }
+        if self.thread_pool == ThreadPool::Shared && self.intra_threads != 0 {
+            return Err(OnnxError::params(
+                format!("{prefix}.intra_threads"),
+                format!(
+                    "{} with `thread_pool: shared`: the shared pool is sized by {SHARED_THREADS_ENV}; \
+                     set intra_threads to 0 or use `thread_pool: own`",
+                    self.intra_threads
+                ),
             ));
         }
         for ep in &self.execution_providers {
@@ -337,12 +394,17 @@ impl SessionParams {
             builder = builder
                 .with_optimization_level(self.optimization.to_ort())
                 .map_err(|e| fail("set the optimisation level for", e.to_string()))?;
-            if self.intra_threads > 0 {
+            if self.thread_pool == ThreadPool::Own {
+                builder = builder
+                    .with_independent_thread_pool()
+                    .map_err(|e| fail("give its own thread pool to", e.to_string()))?;
+            }
+            if self.thread_pool == ThreadPool::Own && self.intra_threads > 0 {
                 builder = builder
                     .with_intra_threads(self.intra_threads)
                     .map_err(|e| fail("set intra-op threads for", e.to_string()))?;
             }
-            if !self.intra_spinning {
+            if self.thread_pool == ThreadPool::Own && !self.intra_spinning {
                 builder = builder
                     .with_intra_op_spinning(false)
                     .map_err(|e| fail("disable intra-op spinning for", e.to_string()))?;
@@ -369,5 +431,28 @@ impl SessionParams {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shared_pool_refuses_a_session_thread_count() {
+        let ok = SessionParams { thread_pool: ThreadPool::Shared, ..SessionParams::default() };
+        assert!(ok.validate("temporal.session").is_ok());
+        let bad = SessionParams { thread_pool: ThreadPool::Shared, intra_threads: 2, ..SessionParams::default() };
+        let msg = bad.validate("temporal.session").unwrap_err().to_string();
+        assert!(msg.contains("temporal.session.intra_threads") && msg.contains(SHARED_THREADS_ENV), "{msg}");
+        let own = SessionParams { intra_threads: 2, ..SessionParams::default() };
+        assert!(own.validate("first-return.session").is_ok());
+    }
+
+    #[test]
+    fn thread_pool_serde_names() {
+        let p: SessionParams = serde_json::from_str(r#"{"thread_pool": "shared"}"#).unwrap();
+        assert_eq!(p.thread_pool, ThreadPool::Shared);
+        assert!(serde_json::from_str::<SessionParams>(r#"{"thread_pool": "global"}"#).is_err());
     }
 }

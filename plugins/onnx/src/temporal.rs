@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::common::{check_input, check_model_path, cube_to_dra, logits_to_estimate};
 use crate::error::{OnnxError, Result};
 use crate::model::{ModelKind, OnnxModel};
-use crate::runtime::SessionParams;
+use crate::runtime::{SessionParams, ThreadPool};
 
 /// Registry name.
 pub const TEMPORAL: &str = "temporal";
@@ -40,8 +40,10 @@ pub struct TemporalParams {
     pub encoder: PathBuf,
     /// The fusion-head graph (kind `temporal_fusion_head`).
     pub fusion_head: PathBuf,
-    /// Session options (both graphs). Default: ONNX Runtime's, except `intra_spinning: false`
-    /// (the two sessions alternate; spinning threads of one would slow the other).
+    /// Session options (both graphs). Default: ONNX Runtime's, except `thread_pool: shared`:
+    /// the two sessions alternate, and with pools of their own one's spinning threads steal the
+    /// other's cores (measured on 2 cores: 51.5 ms per frame with own spinning pools, 24.5 ms
+    /// with spinning off, 23.9 ms shared; `plugins/onnx/scripts/bench_vs_python.py`).
     pub session: SessionParams,
     /// A time step larger than this (s) clears the feature cache (> 0; default 0.5 s).
     pub max_gap_s: f64,
@@ -54,7 +56,7 @@ impl Default for TemporalParams {
         TemporalParams {
             encoder: PathBuf::from("models/temporal_encoder.onnx"),
             fusion_head: PathBuf::from("models/temporal_fusion_head.onnx"),
-            session: SessionParams { intra_spinning: false, ..SessionParams::default() },
+            session: SessionParams { thread_pool: ThreadPool::Shared, ..SessionParams::default() },
             max_gap_s: 0.5,
             no_hit: NoHit::Free,
         }
