@@ -28,11 +28,11 @@ trap 'rm -rf "$REF_TMP"' EXIT
 # 500 × 240 RaDelft map: exit 1 unless the masks are identical.
 "$RADAR_OGM_PYTHON" scripts/cfar_numpy_bench.py --rust-bin "$BIN" --repeat 3 --numpy-repeat 1
 # The RaDelft cascade chain against the NumPy chain on one seeded RaDelft frame (targets over
-# noise): exit 1 above 1e-4 of the peak.
+# noise): measured 2.4e-5 of the peak (float32 on both sides); exit 1 above 6e-5.
 "$RADAR_OGM_PYTHON" scripts/frontend_numpy_bench.py --write-adc "$REF_TMP/adc.npy"
 "$BIN" frontend --sensor radelft --adc "$REF_TMP/adc.npy" --out "$REF_TMP/cube.npy"
 "$RADAR_OGM_PYTHON" scripts/frontend_numpy_bench.py --adc "$REF_TMP/adc.npy" --runs 1 \
-  --compare "$REF_TMP/cube.npy" --max-rel-error 1e-4
+  --compare "$REF_TMP/cube.npy" --max-rel-error 6e-5
 # (The naive direct-DFT chain on the full-size radelft sensor is a cargo test:
 # plugins/frontend/tests/frontend/reference.rs, `radelft_matches_naive_on_sampled_rows`.)
 

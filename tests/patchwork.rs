@@ -22,7 +22,6 @@ const MIN_AGREEMENT: f64 = 0.9995;
 /// Scans (of six) whose masks must agree on every point, per mode: measured five.
 const MIN_EXACT_SCANS: usize = 5;
 
-
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }

@@ -174,12 +174,22 @@ fn simulate_writes_the_scenes_it_was_asked_for() {
 fn simulate_refuses_a_bad_geometry_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sim");
-    fails(["simulate", "--geometry", "no-such-geometry", "--scenes", "1", "--frames", "1", "--out"].map(OsStr::new).into_iter().chain([p(&out)]), &["no-such-geometry"]);
+    fails(
+        ["simulate", "--geometry", "no-such-geometry", "--scenes", "1", "--frames", "1", "--out"]
+            .map(OsStr::new)
+            .into_iter()
+            .chain([p(&out)]),
+        &["no-such-geometry"],
+    );
     assert!(!out.exists(), "nothing written for a refused geometry");
     let config = tmp.path().join("sim.json");
     std::fs::write(&config, "{ not json").unwrap();
     fails(
-        ["simulate", "--scenes", "1", "--frames", "1", "--config"].map(OsStr::new).into_iter().chain([p(&config), OsStr::new("--out"), p(&out)]),
+        ["simulate", "--scenes", "1", "--frames", "1", "--config"].map(OsStr::new).into_iter().chain([
+            p(&config),
+            OsStr::new("--out"),
+            p(&out),
+        ]),
         &["sim.json"],
     );
     assert!(!out.exists(), "nothing written for an unreadable config");
@@ -201,7 +211,13 @@ fn label_writes_the_labels_back_into_the_scene() {
     let simulated = SceneReader::open(&scene).unwrap().first_returns().unwrap();
     std::fs::remove_file(scene.join("first_return.npy")).unwrap();
     std::fs::remove_file(scene.join("valid_mask.npy")).unwrap();
-    let r = ok([OsStr::new("label"), OsStr::new("--scene"), p(&scene), OsStr::new("--quiet"), OsStr::new("--write-intermediate")]);
+    let r = ok([
+        OsStr::new("label"),
+        OsStr::new("--scene"),
+        p(&scene),
+        OsStr::new("--quiet"),
+        OsStr::new("--write-intermediate"),
+    ]);
     assert!(r.stdout.contains(&format!("{FRAMES} frames labelled")), "{}", r.stdout);
     let reader = SceneReader::open(&scene).unwrap();
     let labels = reader.first_returns().unwrap();
@@ -223,7 +239,10 @@ fn label_without_a_sweep_fails_naming_it_and_keeps_the_old_labels() {
     copy_dir(&dataset().join("scene_1"), &scene);
     let before = std::fs::read(scene.join("first_return.npy")).unwrap();
     std::fs::remove_file(scene.join(format!("lidar/{:06}.npy", FRAMES - 1))).unwrap();
-    fails([OsStr::new("label"), OsStr::new("--scene"), p(&scene), OsStr::new("--quiet")], &[&format!("lidar/{:06}.npy", FRAMES - 1)]);
+    fails(
+        [OsStr::new("label"), OsStr::new("--scene"), p(&scene), OsStr::new("--quiet")],
+        &[&format!("lidar/{:06}.npy", FRAMES - 1)],
+    );
     assert_eq!(std::fs::read(scene.join("first_return.npy")).unwrap(), before, "labels untouched");
     fails([OsStr::new("label"), OsStr::new("--scene"), p(&tmp.path().join("nope"))], &["nope"]);
 }
@@ -236,7 +255,13 @@ fn label_with_intermediates_leaves_nothing_half_written() {
     copy_dir(&dataset().join("scene_1"), &scene);
     std::fs::remove_file(scene.join(format!("lidar/{:06}.npy", FRAMES - 1))).unwrap();
     fails(
-        [OsStr::new("label"), OsStr::new("--scene"), p(&scene), OsStr::new("--quiet"), OsStr::new("--write-intermediate")],
+        [
+            OsStr::new("label"),
+            OsStr::new("--scene"),
+            p(&scene),
+            OsStr::new("--quiet"),
+            OsStr::new("--write-intermediate"),
+        ],
         &["lidar/"],
     );
     assert!(!scene.join("labels_intermediate").exists(), "{:?}", files_in(&scene.join("labels_intermediate/ground")));
@@ -264,7 +289,13 @@ fn evaluate_runs_an_estimator_over_a_scene_and_writes_its_report() {
     assert_eq!(report["report"]["frames"].as_array().map(Vec::len), Some(frames), "--frames {frames}");
     assert!(report["summary"].is_object(), "{report}");
     fails(
-        [OsStr::new("evaluate"), OsStr::new("--scene"), p(&scene), OsStr::new("--estimator"), OsStr::new("no-such-estimator")],
+        [
+            OsStr::new("evaluate"),
+            OsStr::new("--scene"),
+            p(&scene),
+            OsStr::new("--estimator"),
+            OsStr::new("no-such-estimator"),
+        ],
         &["no-such-estimator"],
     );
     let missing = tmp.path().join("missing_scene");
@@ -323,7 +354,15 @@ fn fit_prior_writes_a_model_that_estimate_uses() {
     assert_eq!(json["first_return"].as_array().map(Vec::len), Some(PolarGeometry::compact().azimuth_bins()));
     let bad = tmp.path().join("bad.json");
     fails(
-        [OsStr::new("fit-prior"), OsStr::new("--data"), p(dataset()), OsStr::new("--train"), OsStr::new("7"), OsStr::new("--out"), p(&bad)],
+        [
+            OsStr::new("fit-prior"),
+            OsStr::new("--data"),
+            p(dataset()),
+            OsStr::new("--train"),
+            OsStr::new("7"),
+            OsStr::new("--out"),
+            p(&bad),
+        ],
         &["scene_7"],
     );
     assert!(!bad.exists());
@@ -405,7 +444,15 @@ fn frontend_processes_one_frame_and_a_directory() {
     let frame = tmp.path().join("adc.npy");
     radar_ogm_frontend::io::write_adc_npy(&frame, &adc_frame(&sensor, 1)).unwrap();
     let cube = tmp.path().join("cube.npy");
-    ok([OsStr::new("frontend"), OsStr::new("--sensor"), OsStr::new("compact"), OsStr::new("--adc"), p(&frame), OsStr::new("--out"), p(&cube)]);
+    ok([
+        OsStr::new("frontend"),
+        OsStr::new("--sensor"),
+        OsStr::new("compact"),
+        OsStr::new("--adc"),
+        p(&frame),
+        OsStr::new("--out"),
+        p(&cube),
+    ]);
     let c: Array3<f32> = radar_ogm::npy::read(&cube).unwrap();
     assert_eq!(c.dim(), (r, d, a));
     assert!(c.iter().all(|v| v.is_finite() && *v >= 0.0));
@@ -440,12 +487,28 @@ fn frontend_refuses_a_corrupt_frame_naming_it() {
     std::fs::write(&frame, b"\x93NUMPY junk").unwrap();
     let out = tmp.path().join("cube.npy");
     fails(
-        [OsStr::new("frontend"), OsStr::new("--sensor"), OsStr::new("compact"), OsStr::new("--adc"), p(&frame), OsStr::new("--out"), p(&out)],
+        [
+            OsStr::new("frontend"),
+            OsStr::new("--sensor"),
+            OsStr::new("compact"),
+            OsStr::new("--adc"),
+            p(&frame),
+            OsStr::new("--out"),
+            p(&out),
+        ],
         &["corrupt.npy"],
     );
     assert!(!out.exists());
     fails(
-        [OsStr::new("frontend"), OsStr::new("--sensor"), p(&tmp.path().join("sensor.json")), OsStr::new("--adc"), p(&frame), OsStr::new("--out"), p(&out)],
+        [
+            OsStr::new("frontend"),
+            OsStr::new("--sensor"),
+            p(&tmp.path().join("sensor.json")),
+            OsStr::new("--adc"),
+            p(&frame),
+            OsStr::new("--out"),
+            p(&out),
+        ],
         &["sensor.json"],
     );
 }
@@ -460,7 +523,15 @@ fn frontend_directory_mode_leaves_nothing_half_written() {
     std::fs::write(dir.join("000001.npy"), b"\x93NUMPY junk").unwrap();
     let cubes = tmp.path().join("cubes");
     fails(
-        [OsStr::new("frontend"), OsStr::new("--sensor"), OsStr::new("compact"), OsStr::new("--adc"), p(&dir), OsStr::new("--out"), p(&cubes)],
+        [
+            OsStr::new("frontend"),
+            OsStr::new("--sensor"),
+            OsStr::new("compact"),
+            OsStr::new("--adc"),
+            p(&dir),
+            OsStr::new("--out"),
+            p(&cubes),
+        ],
         &["000001.npy"],
     );
     assert!(files_in(&cubes).is_empty(), "left behind: {:?}", files_in(&cubes));
@@ -535,7 +606,15 @@ fn frontend_ti_capture_honours_and_checks_frames() {
     // `--frames` without a capture is refused before anything is read.
     let never = tmp.path().join("never.npy");
     fails(
-        [OsStr::new("frontend"), OsStr::new("--adc"), p(&tmp.path().join("x.npy")), OsStr::new("--frames"), OsStr::new("0..1"), OsStr::new("--out"), p(&never)],
+        [
+            OsStr::new("frontend"),
+            OsStr::new("--adc"),
+            p(&tmp.path().join("x.npy")),
+            OsStr::new("--frames"),
+            OsStr::new("0..1"),
+            OsStr::new("--out"),
+            p(&never),
+        ],
         &["--frames", "--ti-capture"],
     );
     assert!(!never.exists());
@@ -573,7 +652,15 @@ fn ground_segments_one_scan_and_several_into_a_directory() {
     assert!(ground_on_plane > 3000, "{ground_on_plane} of 3600 plane points ground");
     assert!(ground_on_box < 30, "{ground_on_box} of 100 box points ground");
     let dir = tmp.path().join("masks");
-    ok([OsStr::new("ground"), OsStr::new("--in"), p(&a), p(&b), OsStr::new("--out"), p(&dir), OsStr::new("--sequential")]);
+    ok([
+        OsStr::new("ground"),
+        OsStr::new("--in"),
+        p(&a),
+        p(&b),
+        OsStr::new("--out"),
+        p(&dir),
+        OsStr::new("--sequential"),
+    ]);
     assert_eq!(files_in(&dir), ["a.npy", "b.npy"]);
     let missing = tmp.path().join("missing.npy");
     let out = tmp.path().join("never.npy");
@@ -628,6 +715,9 @@ fn detect_finds_a_planted_target_on_a_map_and_in_a_cube() {
     let nan_path = tmp.path().join("nan_map.npy");
     radar_ogm::npy::write(&nan_path, &map).unwrap();
     let never = tmp.path().join("never.npy");
-    fails([OsStr::new("detect"), OsStr::new("--power-map"), p(&nan_path), OsStr::new("--out"), p(&never)], &["nan_map.npy"]);
+    fails(
+        [OsStr::new("detect"), OsStr::new("--power-map"), p(&nan_path), OsStr::new("--out"), p(&never)],
+        &["nan_map.npy"],
+    );
     assert!(!never.exists());
 }

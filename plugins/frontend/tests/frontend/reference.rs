@@ -89,7 +89,10 @@ fn radelft_matches_naive_on_sampled_rows() {
         }
         fold_mismatch += (0..sensor.doppler_fft_size).filter(|&d| fast_fold[[row, d]] != slow_fold[[i, d]]).count();
     }
-    println!("radelft, {} rows: max |fast − naive| / peak = {worst:.3e}, {fold_mismatch} fold cells differ", rows.len());
+    println!(
+        "radelft, {} rows: max |fast − naive| / peak = {worst:.3e}, {fold_mismatch} fold cells differ",
+        rows.len()
+    );
     assert!(worst <= 1e-4, "radelft: max |fast − naive| / peak = {worst:.3e}");
     assert_eq!(fold_mismatch, 0, "radelft: Doppler-fold cells differ");
 }
