@@ -6,6 +6,7 @@
 //! |---|---|
 //! | `scene.json` | [`SceneMeta`]: format version, name, geometry, sensor config, frame count, extrinsics, provenance |
 //! | `cubes.npy` | (T, R, D, A) f32 linear magnitude, C order, memory-mappable |
+//! | `cube_index.json` | instead of `cubes.npy` (prepared RaDelft scenes): [`CubeIndex`], frame → cube file |
 //! | `timestamps.npy` | (T,) f64 radar timestamps, s |
 //! | `poses.npy` | (T, 7) f64 vehicle pose (world ← vehicle) at the radar timestamps: x, y, z, qx, qy, qz, qw |
 //! | `first_return.npy` | (T, A) int16, R = no-hit (written by the labeller) |
@@ -15,6 +16,33 @@
 //!
 //! `cubes.npy` is streamed frame by frame with a fixed-size header, so a writer never holds
 //! more than one cube.
+//!
+//! # `cube_index.json`
+//!
+//! A scene prepared from a dataset that keeps its cubes in files of its own (RaDelft's
+//! `RadarCubes/Pow_Frame_<n>.mat`) has no `cubes.npy`; `cube_index.json` maps each frame to its
+//! file instead, so the cubes are not copied:
+//!
+//! ```json
+//! {
+//!   "version": 1,
+//!   "format": "radelft-mat-v7",          // how to read a file: the reader's `format()`
+//!   "root": "/data/RaDelft/Scene1",      // absolute; entries are relative to it
+//!   "layout": "MATLAB column-major [range, doppler, azimuth], variable radarCube, single",
+//!   "frames": [
+//!     {"frame": 0, "source_frame": 1, "cube": "RadarCubes/Pow_Frame_1.mat",
+//!      "elevation": "RadarCubes/Ele_Frame_1.mat"},          // elevation/doppler_fold: null if absent
+//!     …
+//!   ]
+//! }
+//! ```
+//!
+//! `frames[t]` is frame t of `timestamps.npy`, `poses.npy` and `first_return.npy` (`frame` = t,
+//! `source_frame` = the dataset's own number). The core parses and checks the index; reading a
+//! file takes a [`CubeFileReader`] for its `format` ([`SceneReader::open_with`]; the
+//! `radar-ogm-radelft` plugin provides `radelft-mat-v7`). [`SceneReader::open`] opens such a
+//! scene too — metadata, labels and poses work — but its cube reads fail with an error that says
+//! which reader is needed. The Python training reads the same files with `scipy.io.loadmat`.
 
 use std::fs::File;
 use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
@@ -282,28 +310,131 @@ pub fn write_labels(dir: &Path, first_returns: &[FirstReturn], mask: &ValidMask)
     npy::write(&dir.join("valid_mask.npy"), &mask.to_u8())
 }
 
+/// File name of the cube index.
+pub const CUBE_INDEX_FILE: &str = "cube_index.json";
+
+/// One frame of a [`CubeIndex`]; paths are relative to [`CubeIndex::root`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CubeIndexEntry {
+    /// Frame index t in this scene folder (0-based).
+    pub frame: usize,
+    /// The dataset's own frame number (RaDelft: n of `Pow_Frame_<n>.mat`, 1-based).
+    pub source_frame: usize,
+    /// The cube file.
+    pub cube: PathBuf,
+    /// An elevation-index file, if the dataset has one.
+    #[serde(default)]
+    pub elevation: Option<PathBuf>,
+    /// A Doppler-fold file, if the dataset has one.
+    #[serde(default)]
+    pub doppler_fold: Option<PathBuf>,
+}
+
+/// `cube_index.json` (module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CubeIndex {
+    /// Format version ([`FORMAT_VERSION`]).
+    pub version: u32,
+    /// File format of the cubes (a [`CubeFileReader::format`]).
+    pub format: String,
+    /// Folder the entries are relative to (absolute).
+    pub root: PathBuf,
+    /// Free-form description of the layout inside a file.
+    #[serde(default)]
+    pub layout: String,
+    /// One entry per frame, in frame order.
+    pub frames: Vec<CubeIndexEntry>,
+}
+
+impl CubeIndex {
+    /// Absolute path of frame `t`'s cube file.
+    pub fn cube_path(&self, t: usize) -> Option<PathBuf> {
+        self.frames.get(t).map(|e| self.root.join(&e.cube))
+    }
+
+    /// Read and check `dir/cube_index.json` against `frames` (entries 0 … frames − 1 in order).
+    pub fn read(dir: &Path, frames: usize) -> Result<Self> {
+        let path = dir.join(CUBE_INDEX_FILE);
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let index: CubeIndex =
+            serde_json::from_str(&text).map_err(|source| Error::Json { what: path.display().to_string(), source })?;
+        if index.frames.len() != frames {
+            return Err(npy_err(&path, format!("{} entries for {frames} frames (scene.json)", index.frames.len())));
+        }
+        if let Some((t, e)) = index.frames.iter().enumerate().find(|(t, e)| e.frame != *t) {
+            return Err(npy_err(
+                &path,
+                format!("entry {t} is for frame {}; entries must be frames 0, 1, … in order", e.frame),
+            ));
+        }
+        Ok(index)
+    }
+
+    /// Write `dir/cube_index.json`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(CUBE_INDEX_FILE);
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|source| Error::Json { what: path.display().to_string(), source })?;
+        std::fs::write(&path, text).map_err(io_err(&path))
+    }
+}
+
+/// Reads one cube file of a [`CubeIndex`] (implemented by dataset plugins).
+pub trait CubeFileReader: Send + Sync {
+    /// The `format` string of the indices this reader understands.
+    fn format(&self) -> &str;
+    /// Read the cube in `path` into `out` (replace `out` by a zero cube of `geometry` when its
+    /// shape differs); errors name the file.
+    fn read_cube_into(&self, path: &Path, geometry: &PolarGeometry, out: &mut RdaCube) -> Result<()>;
+}
+
+enum CubeStore {
+    Npy { offset: u64 },
+    Index { index: CubeIndex, reader: Option<std::sync::Arc<dyn CubeFileReader>> },
+}
+
 /// Reads a scene folder; also a [`FrameSource`] over its frames (cubes plus saved LiDAR).
 pub struct SceneReader {
     dir: PathBuf,
     meta: SceneMeta,
     timestamps: Vec<f64>,
     odometry: OdometryTrack,
-    cube_offset: u64,
+    cubes: CubeStore,
     lidar_times: Option<Vec<f64>>,
     cursor: usize,
 }
 
 impl SceneReader {
-    /// Open a scene folder, checking `scene.json`, `cubes.npy`'s header, `timestamps.npy` and
-    /// `poses.npy` against each other.
+    /// Open a scene folder, checking `scene.json`, `cubes.npy`'s header (or `cube_index.json`),
+    /// `timestamps.npy` and `poses.npy` against each other. A scene with `cube_index.json` opens
+    /// without a reader for its files: everything but its cubes can be read (module docs).
     pub fn open(dir: impl AsRef<Path>) -> Result<Self> {
+        Self::open_with(dir, &[])
+    }
+
+    /// [`open`](Self::open), with readers for `cube_index.json` scenes: the one whose
+    /// [`format`](CubeFileReader::format) is the index's reads its cubes.
+    pub fn open_with(dir: impl AsRef<Path>, readers: &[std::sync::Arc<dyn CubeFileReader>]) -> Result<Self> {
         let dir = dir.as_ref().to_path_buf();
         let meta_path = dir.join("scene.json");
         let text = std::fs::read_to_string(&meta_path).map_err(io_err(&meta_path))?;
         let meta: SceneMeta = serde_json::from_str(&text)
             .map_err(|source| Error::Json { what: meta_path.display().to_string(), source })?;
         let cubes = dir.join("cubes.npy");
-        let header = npy::read_header(&cubes)?;
+        let store = if !cubes.exists() && dir.join(CUBE_INDEX_FILE).exists() {
+            let index = CubeIndex::read(&dir, meta.frames)?;
+            let reader = readers.iter().find(|r| r.format() == index.format).cloned();
+            CubeStore::Index { index, reader }
+        } else {
+            CubeStore::Npy { offset: Self::check_cubes_npy(&cubes, &meta)? }
+        };
+        Self::finish_open(dir, meta, store)
+    }
+
+    fn check_cubes_npy(cubes: &Path, meta: &SceneMeta) -> Result<u64> {
+        let header = npy::read_header(cubes)?;
         let (r, d, a) = meta.geometry.cube_shape();
         if header.dtype != Dtype::F32
             || header.big_endian
@@ -322,6 +453,10 @@ impl SceneReader {
                 ),
             ));
         }
+        Ok(header.data_offset)
+    }
+
+    fn finish_open(dir: PathBuf, meta: SceneMeta, cubes: CubeStore) -> Result<Self> {
         let ts_path = dir.join("timestamps.npy");
         let timestamps: Array1<f64> = npy::read(&ts_path)?;
         if timestamps.len() != meta.frames {
@@ -342,7 +477,15 @@ impl SceneReader {
         let lt_path = dir.join("lidar_timestamps.npy");
         let lidar_times =
             if lt_path.exists() { Some(npy::read::<f64, ndarray::Ix1>(&lt_path)?.to_vec()) } else { None };
-        Ok(SceneReader { dir, meta, timestamps, odometry, cube_offset: header.data_offset, lidar_times, cursor: 0 })
+        Ok(SceneReader { dir, meta, timestamps, odometry, cubes, lidar_times, cursor: 0 })
+    }
+
+    /// The cube index, for a scene that has one instead of `cubes.npy`.
+    pub fn cube_index(&self) -> Option<&CubeIndex> {
+        match &self.cubes {
+            CubeStore::Index { index, .. } => Some(index),
+            CubeStore::Npy { .. } => None,
+        }
     }
 
     /// The scene description.
@@ -390,10 +533,28 @@ impl SceneReader {
             *out = RdaCube::zeros(geometry);
         }
         let (_, d, a) = geometry.cube_shape();
+        let offset = match &self.cubes {
+            CubeStore::Npy { offset } => *offset,
+            CubeStore::Index { index, reader } => {
+                let path = index.cube_path(t).unwrap_or_else(|| self.dir.join(CUBE_INDEX_FILE));
+                let Some(reader) = reader else {
+                    return Err(npy_err(
+                        &self.dir.join(CUBE_INDEX_FILE),
+                        format!(
+                            "frame {t}: the cubes of this scene are `{}` files ({}); open it with a reader for that \
+                             format (`SceneReader::open_with`, e.g. radar_ogm_radelft::MatCubes; the radar-ogm CLI does)",
+                            index.format,
+                            path.display()
+                        ),
+                    ));
+                };
+                return reader.read_cube_into(&path, geometry, out);
+            }
+        };
         let dst = out.as_slice_mut();
         let path = self.dir.join("cubes.npy");
         let mut f = File::open(&path).map_err(io_err(&path))?;
-        f.seek(SeekFrom::Start(self.cube_offset + (t * dst.len() * 4) as u64)).map_err(io_err(&path))?;
+        f.seek(SeekFrom::Start(offset + (t * dst.len() * 4) as u64)).map_err(io_err(&path))?;
         // Little-endian f32 through a fixed stack buffer: no per-frame heap allocation.
         let mut bytes = [0u8; 1 << 16];
         for chunk in dst.chunks_mut(bytes.len() / 4) {

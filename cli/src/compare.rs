@@ -765,7 +765,7 @@ fn build(
             dir: ctx.dataset.dir.clone(),
             reason: format!("the shuffled-radar row needs a second scene besides scene {scene}"),
         })?;
-        let reader = SceneReader::open(ctx.dataset.scene(donor)?)?;
+        let reader = crate::scene::open(ctx.dataset.scene(donor)?)?;
         estimator = Box::new(ShuffledRadar::new(format!("{} ← scene_{donor}", row.name), estimator, reader)?);
     }
     Ok(estimator)
@@ -785,7 +785,7 @@ fn fit_prior(ctx: &Context<'_>, scenes: &[usize]) -> Result<Option<ColumnPrior>>
         if !dir.join("first_return.npy").is_file() {
             continue;
         }
-        let reader = SceneReader::open(dir)?;
+        let reader = crate::scene::open(dir)?;
         labels.extend(reader.first_returns()?);
         used.push(n);
     }
@@ -851,7 +851,7 @@ fn run_fold(ctx: &Context<'_>, plan: &FoldPlan, rows: &[RowSpec], keep_pictures:
                     break;
                 }
             };
-            let mut reader = SceneReader::open(dir)?;
+            let mut reader = crate::scene::open(dir)?;
             let mut labels = SceneLabels::from_scene(&reader)?;
             let n = ctx.options.frames.map_or(reader.len(), |m| m.min(reader.len()));
             let chosen = if keep_pictures && Some(scene) == first_scene { chosen_frames(n) } else { vec![] };
@@ -1064,7 +1064,7 @@ fn pictures(ctx: &Context<'_>, fold: &FoldResult) -> Result<Vec<PlotInfo>> {
         CURVE_WINDOW,
     )?);
     for (&(scene, index), target) in &fold.targets {
-        let reader = SceneReader::open(ctx.dataset.scene(scene)?)?;
+        let reader = crate::scene::open(ctx.dataset.scene(scene)?)?;
         let cube = reader.cube(index)?;
         let radar_db = plot::doppler_max_db(&cube);
         let methods: Vec<Frontier> = fold
@@ -1139,7 +1139,7 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
         .keys()
         .next()
         .ok_or_else(|| CompareError::Data { dir: dataset.dir.clone(), reason: "no scene".into() })?;
-    let geometry = SceneReader::open(dataset.scene(first)?)?.meta().geometry.clone();
+    let geometry = crate::scene::open(dataset.scene(first)?)?.meta().geometry.clone();
     let ctx = Context { dataset: &dataset, registry, options, geometry: geometry.clone() };
 
     let labelled = dataset.labelled();
@@ -1382,7 +1382,7 @@ impl OccupancyEstimator for Replay {
 /// Score an outside prediction (`PRED.npy`, (T, A)) on a scene folder with the comparison's
 /// protocol; the result has `report.json`'s format (one row named after the file).
 pub fn score_prediction(scene: &Path, prediction: &Path, frames: Option<usize>) -> Result<Report> {
-    let mut reader = SceneReader::open(scene)?;
+    let mut reader = crate::scene::open(scene)?;
     let geometry = reader.meta().geometry.clone();
     let rows = Replay::read_npy(prediction, &geometry)?;
     if rows.len() < reader.len().min(frames.unwrap_or(usize::MAX)) {

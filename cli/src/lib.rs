@@ -5,3 +5,4 @@
 pub mod cmd;
 pub mod compare;
 pub mod plot;
+pub mod scene;

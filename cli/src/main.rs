@@ -36,6 +36,8 @@ enum Command {
     FitPrior(cmd::fit_prior::Args),
     /// Run one estimator over a scene: per-frame first returns (.npy), optional ROS grids and BEV PNGs.
     Estimate(cmd::estimate::Args),
+    /// Prepare RaDelft scenes: labels, cube index (cubes stay in their .mat files), poses, scene.json.
+    Prepare(cmd::prepare::Args),
 }
 
 fn main() {
@@ -53,6 +55,7 @@ fn main() {
         Command::Compare(a) => cmd::compare::run(a),
         Command::FitPrior(a) => cmd::fit_prior::run(a),
         Command::Estimate(a) => cmd::estimate::run(a),
+        Command::Prepare(a) => cmd::prepare::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -4,6 +4,11 @@ A scene folder holds `scene.json`, `cubes.npy` (T, R, D, A) f32 or f16 linear ma
 `first_return.npy` (T, A) int16 (R = no-hit) and `valid_mask.npy` (R, A) uint8. `cubes.npy` is
 memory-mapped, so a dataset of thousands of frames costs no RAM until a frame is read; every
 item converts its frame once to the network layout (D, R, A) f32 (DESIGN.md §2).
+
+A prepared RaDelft scene (`radar-ogm prepare --radelft`) has `cube_index.json` instead of
+`cubes.npy`: frame t's cube is `root / frames[t].cube`, a MATLAB v7 `Pow_Frame_<n>.mat` with the
+single-precision variable `radarCube` of MATLAB shape (R, D, A), read with `scipy.io.loadmat`
+(which returns it in the same (R, D, A) index order). `Scene.cubes` is then a lazy sequence.
 """
 
 from __future__ import annotations
@@ -38,8 +43,48 @@ def _load_npy(path: Path, mmap: bool = False) -> np.ndarray:
         raise DatasetError(f"{path}: not a readable npy file: {e}") from e
 
 
+class MatCubes:
+    """The cubes of a `cube_index.json` scene: `cubes[t]` loads frame t's `.mat` file (R, D, A) f32."""
+
+    def __init__(self, index_path: Path, frames: int, shape: tuple[int, int, int]):
+        try:
+            index = json.loads(index_path.read_text())
+        except json.JSONDecodeError as e:
+            raise DatasetError(f"{index_path}: invalid JSON: {e}") from e
+        if index.get("format") != "radelft-mat-v7":
+            raise DatasetError(f"{index_path}: format {index.get('format')!r}, expected 'radelft-mat-v7'")
+        entries = index.get("frames", [])
+        if len(entries) != frames or any(e.get("frame") != t for t, e in enumerate(entries)):
+            raise DatasetError(f"{index_path}: {len(entries)} entries for {frames} frames, or not in frame order")
+        root = Path(index["root"])
+        self.paths = [root / e["cube"] for e in entries]
+        self.shape = (frames, *shape)
+        self.dtype = np.dtype(np.float32)
+        self.ndim = 4
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, t: int) -> np.ndarray:
+        import scipy.io  # only prepared RaDelft scenes need scipy
+
+        path = self.paths[t]
+        try:
+            data = scipy.io.loadmat(path, variable_names=["radarCube"])
+        except (OSError, ValueError, NotImplementedError) as e:
+            raise DatasetError(f"{path}: not a readable MATLAB v5/v7 file (v7.3 is not supported, re-save as v7): {e}") from e
+        if "radarCube" not in data:
+            found = sorted(name for name, _, _ in scipy.io.whosmat(path))
+            raise DatasetError(f"{path}: no variable radarCube (found {found})")
+        cube = np.asarray(data["radarCube"], dtype=np.float32)
+        if cube.shape != self.shape[1:]:
+            raise DatasetError(f"{path}: radarCube has shape {cube.shape}, expected {self.shape[1:]} (R, D, A)")
+        return cube
+
+
 class Scene:
-    """One scene folder: geometry, memory-mapped cubes, labels and mask, all shape-checked."""
+    """One scene folder: geometry, memory-mapped cubes (or `.mat` cubes through `cube_index.json`),
+    labels and mask, all shape-checked."""
 
     def __init__(self, path: str | os.PathLike, require_labels: bool = True):
         self.path = Path(path)
@@ -55,8 +100,11 @@ class Scene:
         except GeometryError as e:
             raise DatasetError(str(e)) from e
         self.name = str(self.meta.get("name", self.path.name))
-        self.cubes = _load_npy(self.path / "cubes.npy", mmap=True)
         r, d, a = self.geometry.cube_shape()
+        if not (self.path / "cubes.npy").exists() and (self.path / "cube_index.json").exists():
+            self.cubes = MatCubes(self.path / "cube_index.json", int(self.meta.get("frames", 0)), (r, d, a))
+        else:
+            self.cubes = _load_npy(self.path / "cubes.npy", mmap=True)
         frames = int(self.meta.get("frames", self.cubes.shape[0] if self.cubes.ndim else 0))
         if self.cubes.dtype not in (np.float32, np.float16):
             raise DatasetError(f"{self.path / 'cubes.npy'}: dtype {self.cubes.dtype}, expected float32 or float16")

@@ -89,3 +89,44 @@ def test_to_f16_copy(tmp_path, tiny):
     assert b.cubes.dtype == np.float16 and b.meta["cube_dtype"] == "f16"
     assert np.allclose(a.cube(1), b.cube(1), rtol=1e-3, atol=1e-4)
     assert np.array_equal(a.first_return, b.first_return) and np.array_equal(a.mask, b.mask)
+
+
+def _to_cube_index_scene(path, number=3):
+    """Turn a cubes.npy scene into a prepared-RaDelft-style one: Pow_Frame_<n>.mat + cube_index.json."""
+    import scipy.io
+
+    cubes = np.load(path / "cubes.npy")
+    src = path.parent / f"Scene{number}"
+    (src / "RadarCubes").mkdir(parents=True)
+    frames = []
+    for t, cube in enumerate(cubes):
+        rel = f"RadarCubes/Pow_Frame_{t + 1}.mat"
+        scipy.io.savemat(src / rel, {"radarCube": cube.astype(np.float32)}, do_compression=True)
+        frames.append({"frame": t, "source_frame": t + 1, "cube": rel, "elevation": None, "doppler_fold": None})
+    index = {"version": 1, "format": "radelft-mat-v7", "root": str(src.resolve()), "layout": "test", "frames": frames}
+    (path / "cube_index.json").write_text(json.dumps(index))
+    (path / "cubes.npy").unlink()
+    return cubes, src
+
+
+def test_cube_index_scene_reads_mat_cubes(tmp_path, tiny):
+    p = write_synthetic_scene(tmp_path / "scene_3", tiny, 4, seed=2, number=3)
+    cubes, src = _to_cube_index_scene(p)
+    s = Scene(p)
+    assert s.frames == 4 and len(s.cubes) == 4
+    for t in range(4):
+        assert np.array_equal(s.cube(t), cubes[t].transpose(1, 0, 2))
+    item = FrameDataset([s], history=1)[1]
+    assert np.array_equal(item["cube"].numpy(), cubes[1].transpose(1, 0, 2))
+    # A v7.3 (HDF5) file, a wrong variable and a wrong shape name the file.
+    (src / "RadarCubes/Pow_Frame_2.mat").write_bytes(b"MATLAB 7.3 MAT-file".ljust(512, b" ") + b"\x89HDF\r\n\x1a\n" + bytes(512))
+    with pytest.raises(DatasetError, match="Pow_Frame_2.mat"):
+        s.cube(1)
+    import scipy.io
+
+    scipy.io.savemat(src / "RadarCubes/Pow_Frame_3.mat", {"cube": cubes[2]}, do_compression=True)
+    with pytest.raises(DatasetError, match=r"Pow_Frame_3.mat: no variable radarCube \(found \['cube'\]\)"):
+        s.cube(2)
+    scipy.io.savemat(src / "RadarCubes/Pow_Frame_4.mat", {"radarCube": cubes[3][:, :, :-1]}, do_compression=True)
+    with pytest.raises(DatasetError, match="Pow_Frame_4.mat: radarCube has shape"):
+        s.cube(3)

@@ -130,7 +130,7 @@ fn open_dataset(dir: &Path) -> anyhow::Result<Vec<Scene>> {
         if !d.is_dir() {
             continue;
         }
-        let reader = SceneReader::open(&d).with_context(|| format!("opening {}", d.display()))?;
+        let reader = crate::scene::open(&d).with_context(|| format!("opening {}", d.display()))?;
         let labels = reader.first_returns().with_context(|| format!("labels of {}", d.display()))?;
         if labels.len() != reader.len() {
             bail!("{}: {} labels for {} frames", d.display(), labels.len(), reader.len());

@@ -8,7 +8,6 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
-use radar_ogm::dataset::SceneReader;
 use radar_ogm::render::{BevRenderer, BevSpec, RosExporter};
 use radar_ogm::{CellState, Estimate, EstimatorInput, FrameSource, GridRenderer, SensorFrame};
 
@@ -44,7 +43,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut reader = SceneReader::open(&args.scene)?;
+    let mut reader = crate::scene::open(&args.scene)?;
     let geometry = reader.meta().geometry.clone();
     let registry = crate::compare::default_registry();
     let config = super::evaluate::estimator_config(&args.estimator, args.config.as_deref())?;

@@ -91,7 +91,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(pred) = &args.pred {
         return run_prediction(&args, pred);
     }
-    let mut reader = SceneReader::open(&args.scene)?;
+    let mut reader = crate::scene::open(&args.scene)?;
     let geometry = reader.meta().geometry.clone();
     let registry = crate::compare::default_registry();
     let config = estimator_config(&args.estimator, args.config.as_deref())?;

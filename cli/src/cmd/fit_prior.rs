@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
-use radar_ogm::dataset::SceneReader;
 use radar_ogm::FirstReturn;
 use radar_ogm_baselines::ColumnPrior;
 
@@ -29,7 +28,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut geometry = None;
     for &n in &args.train {
         let dir = args.data.join(format!("scene_{n}"));
-        let reader = SceneReader::open(&dir).with_context(|| format!("opening {}", dir.display()))?;
+        let reader = crate::scene::open(&dir).with_context(|| format!("opening {}", dir.display()))?;
         let g = reader.meta().geometry.clone();
         if let Some(first) = &geometry {
             radar_ogm::PolarGeometry::check_same(first, &format!("scene {}", dir.display()), &g)?;

@@ -7,7 +7,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ndarray::Array2;
 
 use radar_ogm::{AdcFrame, RadarFrontend, RdaCube, SensorConfig};
-use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams, TiCalibration, TiCapture};
+use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams};
+use radar_ogm_radelft::{adc_file, TiCalibration, TiCapture};
 
 /// Run the radar frontend: ADC frame(s) → range–Doppler–azimuth cube(s).
 ///
@@ -18,7 +19,7 @@ use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams, TiCalibration, TiC
 ///
 /// With `--ti-capture DIR` instead of `--adc`, reads a TI MMWCAS cascade raw capture folder
 /// (`master/slave1/slave2/slave3_<idx>_data.bin` + `_idx.bin`, layout in
-/// `radar_ogm_frontend::ti`), optionally calibrated with `--calibration CAL.json`, and writes
+/// `radar_ogm_radelft::ti`), optionally calibrated with `--calibration CAL.json`, and writes
 /// every frame (frame 1 of each capture file skipped, numbered from 0 across files) as
 /// `OUT/NNNNNN.npy` (and `DOPPLER_FOLD/NNNNNN.npy`); `--frames A..B` limits it to output
 /// frames A (inclusive) to B (exclusive).
@@ -36,7 +37,7 @@ pub struct Args {
     #[arg(long)]
     pub ti_capture: Option<PathBuf>,
     /// TI calibration JSON (`RangeMat`, `PeakValMat`, `Sampling_Rate_sps`, `Slope_MHzperus`,
-    /// `TxToEnable`; see `radar_ogm_frontend::ti`): frequency and phase correction.
+    /// `TxToEnable`; see `radar_ogm_radelft::ti`): frequency and phase correction.
     #[arg(long, requires = "ti_capture")]
     pub calibration: Option<PathBuf>,
     /// Output frames to process with `--ti-capture`: `A..B` (0-based, B exclusive), `A..` or `..B`.
@@ -80,7 +81,7 @@ fn process_one(
     out: &Path,
     fold_out: Option<&Path>,
 ) -> anyhow::Result<()> {
-    let adc = io::read_adc(adc_path, fe.sensor())?;
+    let adc = adc_file::read_adc(adc_path, fe.sensor())?;
     fe.process_with_fold(&adc, cube, fold).with_context(|| format!("processing {}", adc_path.display()))?;
     io::write_cube_npy(out, cube)?;
     if let Some(p) = fold_out {

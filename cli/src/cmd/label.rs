@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
-use radar_ogm::dataset::{write_labels, SceneReader};
+use radar_ogm::dataset::write_labels;
 use radar_ogm::labels::io::write_mask_npy;
 use radar_ogm::labels::{LabelParams, Labeler, PlaneSource};
 use radar_ogm::PolarGeometry;
@@ -81,7 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             other => *other = serde_json::json!({ "sensor_height": h }),
         }
     }
-    let reader = SceneReader::open(&args.scene)?;
+    let reader = crate::scene::open(&args.scene)?;
     let geometry = reader.meta().geometry.clone();
     let mut labeler = patchwork_labeler(params, geometry)?;
     if args.extrinsic == ExtrinsicChoice::Scene {

@@ -9,5 +9,6 @@ pub mod fit_prior;
 pub mod frontend;
 pub mod ground;
 pub mod label;
+pub mod prepare;
 pub mod realism;
 pub mod simulate;

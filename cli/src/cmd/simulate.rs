@@ -112,8 +112,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(bad) = args.only.iter().find(|n| !(1..=args.scenes).contains(*n)) {
         anyhow::bail!("--only: scene {bad} is outside 1..{}", args.scenes);
     }
-    let scenes: Vec<usize> =
-        if args.only.is_empty() { (1..=args.scenes).collect() } else { args.only.clone() };
+    let scenes: Vec<usize> = if args.only.is_empty() { (1..=args.scenes).collect() } else { args.only.clone() };
     for &n in &scenes {
         let preset = Preset::from_scene_number(n)?;
         bar.set_message(format!("scene_{n} {}", preset.name()));
@@ -188,7 +187,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Some((fe, adc)) => {
                     src.render_frame(k, None, Some(adc))?;
                     let path = dir.join("adc").join(format!("{k:06}.npy"));
-                    radar_ogm_frontend::io::write_adc_npy(&path, adc)
+                    radar_ogm_radelft::adc_file::write_adc_npy(&path, adc)
                         .with_context(|| format!("writing {}", path.display()))?;
                     fe.process(adc, &mut cube).with_context(|| format!("frontend, scene {n} frame {k}"))?;
                 }

@@ -16,7 +16,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use radar_ogm::{AdcFrame, RadarFrontend, RdaCube, SensorConfig};
-use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams};
+use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 
 /// A seeded synthetic frame: 20 point targets (random range, velocity up to ±30 m/s, azimuth)
 /// over complex noise, per the DESIGN.md §2 ADC model.
@@ -111,7 +111,8 @@ fn compare_with_numpy() {
     let dir = std::env::temp_dir().join(format!("radar-ogm-frontend-bench-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);
     let frame = dir.join("frame.npy");
-    let result = io::write_adc_npy(&frame, &adc).map_err(|e| e.to_string()).and_then(|_| numpy_median_ms(&frame, 5));
+    let result =
+        radar_ogm::npy::write(&frame, &adc.data).map_err(|e| e.to_string()).and_then(|_| numpy_median_ms(&frame, 5));
     match result {
         Ok(np_ms) => println!(
             "NumPy chain on the same frame: median {np_ms:.1} ms/frame over 5 runs → Rust is {:.1}× faster",

@@ -14,18 +14,20 @@
 //!
 //! The same implementation serves every [`radar_ogm::SensorConfig`]: `radelft` (12 TX, 16 RX,
 //! 86-element ULA, 500×128×240) and `compact` (3 TX, 4 RX, 10-element ULA, 128×32×64).
-//! TI MMWCAS raw captures (the RaDelft `RawData` folders: four device `_data.bin` + `_idx.bin`
-//! files per capture index) are read into the same [`radar_ogm::AdcFrame`] order by
-//! [`ti::TiCapture`], optionally with the devkit's frequency/phase calibration ([`ti::TiCalibration`]).
+//! The crate is signal processing only: ADC frames come from the caller. TI MMWCAS raw captures
+//! (the RaDelft `RawData` folders) and ADC frame files are read by the `radar-ogm-radelft`
+//! plugin (`radar_ogm_radelft::ti::TiCapture`, `radar_ogm_radelft::adc_file`) into the same
+//! [`radar_ogm::AdcFrame`] order; the CLI and the root examples combine the two.
 //! Doppler-compressed range–azimuth maps come straight from the output with
 //! [`radar_ogm::RdaCube::doppler_mean`] / [`radar_ogm::RdaCube::doppler_max`].
 //!
 //! ```no_run
 //! use radar_ogm::{RadarFrontend, RdaCube, SensorConfig};
-//! use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams};
+//! use radar_ogm::AdcFrame;
+//! use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 //!
 //! let sensor = SensorConfig::radelft();
-//! let adc = io::read_adc(std::path::Path::new("frame.npy"), &sensor)?;
+//! let adc = AdcFrame::zeros(&sensor); // from a reader, the simulator, …
 //! let mut frontend = CascadeFrontend::new(sensor, FrontendParams::default())?;
 //! let mut cube = RdaCube::zeros(frontend.geometry());
 //! frontend.process(&adc, &mut cube)?; // no allocation per frame
@@ -41,7 +43,6 @@ pub mod io;
 pub mod params;
 mod simd;
 mod tdma;
-pub mod ti;
 mod window;
 
 pub use chain::CascadeFrontend;
@@ -51,4 +52,3 @@ pub use tdma::TdmaPlan;
 /// The plugin's name, used as the label of its errors (`frontend.<field>`).
 pub const NAME: &str = "frontend";
 pub use params::{FrontendParams, Window};
-pub use ti::{TiCalibration, TiCapture};

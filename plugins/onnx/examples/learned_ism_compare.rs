@@ -22,7 +22,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut registry = EstimatorRegistry::new();
     radar_ogm_onnx::register(&mut registry);
     let model_json = serde_json::to_value(&model)?;
-    let mut configs = vec![("first-return".to_string(), serde_json::json!({"kind": "first-return", "params": {"model": model_json}}))];
+    let mut configs = vec![(
+        "first-return".to_string(),
+        serde_json::json!({"kind": "first-return", "params": {"model": model_json}}),
+    )];
     for k in ks {
         configs.push((
             format!("learned-ism K={k}"),
@@ -30,7 +33,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "inner": {"kind": "first-return", "params": {"model": model_json}}, "frames": k}}),
         ));
     }
-    println!("{:<20} {:>8} {:>8} {:>8} {:>9} {:>7} {:>9}", "method", "IoU_free", "IoU_unf", "mIoU", "MAE [m]", "frames", "ms/frame");
+    println!(
+        "{:<20} {:>8} {:>8} {:>8} {:>9} {:>7} {:>9}",
+        "method", "IoU_free", "IoU_unf", "mIoU", "MAE [m]", "frames", "ms/frame"
+    );
     for (name, json) in configs {
         let mut source = SceneReader::open(&scene)?;
         let mut labels = SceneLabels::from_scene(&source)?;

@@ -7,7 +7,6 @@ mod naive;
 mod reference;
 mod scaling;
 mod sim;
-mod ti;
 
 use radar_ogm::{RadarFrontend, RdaCube, SensorConfig};
 use radar_ogm_frontend::{CascadeFrontend, FrontendParams};

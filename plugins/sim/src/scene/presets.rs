@@ -384,7 +384,8 @@ fn route_segments(p: Preset, length: f64, random_start_phase: bool, rng: &mut Ch
         // With `random_start_phase`, a recording starts anywhere in the road's pattern, not
         // always at the start of a long straight: the first straight is a random fraction of
         // its drawn length, so the first bend often falls inside a short (100-frame) scene.
-        let straight = if segs.is_empty() && random_start_phase { straight * rng.gen_range(0.0..1.0) } else { straight };
+        let straight =
+            if segs.is_empty() && random_start_phase { straight * rng.gen_range(0.0..1.0) } else { straight };
         segs.push(Segment::Straight(straight.min(left)));
         left -= straight;
         if left <= 0.0 {
@@ -547,8 +548,12 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     let sp = spec(preset);
     let length = params.route_length_m;
     let start_heading = rng.gen_range(-PI..PI);
-    let centre =
-        Arc::new(Path::from_segments([0.0, 0.0], start_heading, &route_segments(preset, length, params.random_start_phase, &mut rng), 0.5));
+    let centre = Arc::new(Path::from_segments(
+        [0.0, 0.0],
+        start_heading,
+        &route_segments(preset, length, params.random_start_phase, &mut rng),
+        0.5,
+    ));
     let hw = sp.half_width;
     // Cars parked along the kerb get their own 2.2 m lane outside the driving lanes.
     let parking_lane = if sp.parked_per_100m > 0.0 && !sp.parking_rows { 2.2 } else { 0.0 };

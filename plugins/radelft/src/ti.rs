@@ -39,7 +39,7 @@
 //! `TI_Cascade_RX_ID = [13 14 15 16 1 2 3 4 9 10 11 12 5 6 7 8]` ([`TI_CASCADE_RX_ID`]): new RX k
 //! takes device-order RX `TI_Cascade_RX_ID(k)`. The result fills an [`AdcFrame`]
 //! (samples, loops, channels) with channel v = 16·t + k (0-based), the order of
-//! [`crate::io::read_adc_npy`] and [`crate::CascadeFrontend`]. Samples are the raw ADC counts as
+//! [`crate::adc_file::read_adc_npy`] and the `radar-ogm-frontend` plugin's `CascadeFrontend`. Samples are the raw ADC counts as
 //! f32 (no scaling).
 //!
 //! # Calibration (optional)
@@ -74,7 +74,7 @@
 //!
 //! ```no_run
 //! use radar_ogm::{AdcFrame, SensorConfig};
-//! use radar_ogm_frontend::ti::{TiCalibration, TiCapture};
+//! use radar_ogm_radelft::ti::{TiCalibration, TiCapture};
 //!
 //! let sensor = SensorConfig::radelft();
 //! let cal = TiCalibration::from_json_file(std::path::Path::new("calib.json"))?;
@@ -97,7 +97,7 @@ use serde::{Deserialize, Serialize};
 
 use radar_ogm::{AdcFrame, SensorConfig};
 
-use crate::error::FrontendError;
+use crate::error::RadelftError;
 
 /// The four radar chips of the cascade, in device-concatenation order (master → RX 1–4, …).
 pub const DEVICES: [&str; 4] = ["master", "slave1", "slave2", "slave3"];
@@ -135,14 +135,14 @@ pub fn device_rx_to_output() -> [usize; RX_COUNT] {
     map
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> FrontendError + '_ {
-    move |source| FrontendError::Io { path: path.to_path_buf(), source }
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RadelftError + '_ {
+    move |source| RadelftError::Io { path: path.to_path_buf(), source }
 }
 
-fn check_sensor(sensor: &SensorConfig) -> Result<(), FrontendError> {
+fn check_sensor(sensor: &SensorConfig) -> Result<(), RadelftError> {
     sensor.validate()?;
     if sensor.rx_count() != RX_COUNT {
-        return Err(FrontendError::params(
+        return Err(RadelftError::params(
             "virtual_array.rx_azimuth",
             format!(
                 "a TI MMWCAS cascade capture has {} devices × {RX_PER_DEVICE} RX = {RX_COUNT} receivers; sensor `{}` has {}",
@@ -153,7 +153,7 @@ fn check_sensor(sensor: &SensorConfig) -> Result<(), FrontendError> {
         ));
     }
     if frame_bytes_per_device(sensor) == 0 {
-        return Err(FrontendError::params("virtual_array.tx_azimuth", "a TI capture needs at least one TX slot"));
+        return Err(RadelftError::params("virtual_array.tx_azimuth", "a TI capture needs at least one TX slot"));
     }
     Ok(())
 }
@@ -189,8 +189,8 @@ pub struct TiCalibration {
 
 impl TiCalibration {
     /// Parse the JSON text of a calibration; `path` only names the source in errors.
-    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, FrontendError> {
-        serde_json::from_str(text).map_err(|e| FrontendError::Calibration {
+    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, RadelftError> {
+        serde_json::from_str(text).map_err(|e| RadelftError::Calibration {
             path: path.to_path_buf(),
             field: "<json>".into(),
             reason: e.to_string(),
@@ -198,7 +198,7 @@ impl TiCalibration {
     }
 
     /// Read a calibration JSON file.
-    pub fn from_json_file(path: &Path) -> Result<Self, FrontendError> {
+    pub fn from_json_file(path: &Path) -> Result<Self, RadelftError> {
         let text = std::fs::read_to_string(path).map_err(io_err(path))?;
         Self::from_json_str(&text, path)
     }
@@ -206,8 +206,8 @@ impl TiCalibration {
     /// Check the calibration against a sensor: `TxToEnable` has one id per TX slot, ids index
     /// `RangeMat` rows, both matrices are rows × 16 with finite entries, the peak values used
     /// are non-zero, rates and slopes positive. `path` names the source in errors.
-    pub fn validate(&self, sensor: &SensorConfig, path: &Path) -> Result<(), FrontendError> {
-        let bad = |field: &str, reason: String| FrontendError::Calibration {
+    pub fn validate(&self, sensor: &SensorConfig, path: &Path) -> Result<(), RadelftError> {
+        let bad = |field: &str, reason: String| RadelftError::Calibration {
             path: path.to_path_buf(),
             field: field.into(),
             reason,
@@ -270,7 +270,7 @@ impl TiCalibration {
     /// The per-sample correction factors, index `(t·16 + g)·N + n` for TX slot t, device-order
     /// RX g (0-based, before the reorder) and sample n: exp(−j·ω(t,g)·n) · P(ref,1)/P(tx,g)
     /// normalised to unit magnitude (module docs). Validates first.
-    pub fn correction_table(&self, sensor: &SensorConfig) -> Result<Vec<Complex32>, FrontendError> {
+    pub fn correction_table(&self, sensor: &SensorConfig) -> Result<Vec<Complex32>, RadelftError> {
         self.validate(sensor, Path::new("<calibration>"))?;
         let n_s = sensor.samples_per_chirp;
         let tx_ref = self.tx_to_enable[0] - 1;
@@ -340,7 +340,7 @@ pub struct TiCapture {
 /// Per device ([`DEVICES`] order): capture index → data file.
 type DeviceFiles = [BTreeMap<u32, PathBuf>; 4];
 
-fn scan_folder(dir: &Path) -> Result<DeviceFiles, FrontendError> {
+fn scan_folder(dir: &Path) -> Result<DeviceFiles, RadelftError> {
     let mut found: DeviceFiles = Default::default();
     for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
         let entry = entry.map_err(io_err(dir))?;
@@ -354,7 +354,7 @@ fn scan_folder(dir: &Path) -> Result<DeviceFiles, FrontendError> {
             [] => continue,
             [d] => *d,
             _ => {
-                return Err(FrontendError::TiBadFileName {
+                return Err(RadelftError::TiBadFileName {
                     path,
                     reason: "the name contains more than one device name (master, slave1, slave2, slave3)".into(),
                 })
@@ -362,7 +362,7 @@ fn scan_folder(dir: &Path) -> Result<DeviceFiles, FrontendError> {
         };
         let idx_str = name.split('_').nth(1).unwrap_or("");
         if idx_str.is_empty() || !idx_str.bytes().all(|b| b.is_ascii_digit()) {
-            return Err(FrontendError::TiBadFileName {
+            return Err(RadelftError::TiBadFileName {
                 path,
                 reason: format!(
                     "the text between the first and second underscore, `{idx_str}`, is not a capture index"
@@ -370,19 +370,19 @@ fn scan_folder(dir: &Path) -> Result<DeviceFiles, FrontendError> {
             });
         }
         if !name.ends_with(&format!("_{idx_str}_data.bin")) {
-            return Err(FrontendError::TiBadFileName {
+            return Err(RadelftError::TiBadFileName {
                 path,
                 reason: format!(
                     "capture index `{idx_str}` (between the first and second underscore) does not match the `_<idx>_data.bin` ending"
                 ),
             });
         }
-        let idx: u32 = idx_str.parse().map_err(|_| FrontendError::TiBadFileName {
+        let idx: u32 = idx_str.parse().map_err(|_| RadelftError::TiBadFileName {
             path: path.clone(),
             reason: format!("capture index `{idx_str}` is too large"),
         })?;
         if let Some(other) = found[d].insert(idx, path.clone()) {
-            return Err(FrontendError::TiBadFileName {
+            return Err(RadelftError::TiBadFileName {
                 path,
                 reason: format!("{} also has {} capture index {idx:04}: {}", DEVICES[d], DEVICES[d], other.display()),
             });
@@ -403,12 +403,12 @@ fn idx_path_of(data_path: &Path) -> PathBuf {
 }
 
 /// The valid-frame count: the 4th little-endian uint32 of the header.
-fn read_valid_frames(path: &Path) -> Result<u64, FrontendError> {
+fn read_valid_frames(path: &Path) -> Result<u64, RadelftError> {
     let file = File::open(path).map_err(io_err(path))?;
     let mut head = Vec::with_capacity(IDX_HEADER_BYTES as usize);
     file.take(IDX_HEADER_BYTES).read_to_end(&mut head).map_err(io_err(path))?;
     if (head.len() as u64) < IDX_HEADER_BYTES {
-        return Err(FrontendError::TiIdxHeaderTooShort {
+        return Err(RadelftError::TiIdxHeaderTooShort {
             path: path.to_path_buf(),
             bytes: head.len() as u64,
             needed: IDX_HEADER_BYTES,
@@ -420,11 +420,11 @@ fn read_valid_frames(path: &Path) -> Result<u64, FrontendError> {
 impl TiCapture {
     /// Open a capture folder for `sensor` (which must have 16 RX; sizes N, L, T come from it).
     /// Checks every file named in the module docs; reads no sample data.
-    pub fn open(dir: &Path, sensor: &SensorConfig) -> Result<Self, FrontendError> {
+    pub fn open(dir: &Path, sensor: &SensorConfig) -> Result<Self, RadelftError> {
         check_sensor(sensor)?;
         let found = scan_folder(dir)?;
         if found[0].is_empty() {
-            return Err(FrontendError::TiMissingFile {
+            return Err(RadelftError::TiMissingFile {
                 dir: dir.to_path_buf(),
                 device: DEVICES[0].into(),
                 index: None,
@@ -438,7 +438,7 @@ impl TiCapture {
             // A device lacking some of the master's indices (and no others) misses files; any extra index is a mismatch.
             if let Some(&idx) = found[0].keys().find(|i| !found[d].contains_key(i)) {
                 if found[d].keys().all(|i| found[0].contains_key(i)) {
-                    return Err(FrontendError::TiMissingFile {
+                    return Err(RadelftError::TiMissingFile {
                         dir: dir.to_path_buf(),
                         device: DEVICES[d].into(),
                         index: Some(format!("{idx:04}")),
@@ -446,7 +446,7 @@ impl TiCapture {
                     });
                 }
             }
-            return Err(FrontendError::TiMismatchedIndices {
+            return Err(RadelftError::TiMismatchedIndices {
                 dir: dir.to_path_buf(),
                 device: DEVICES[d].into(),
                 master: list_indices(&found[0]),
@@ -467,7 +467,7 @@ impl TiCapture {
             for (d, p) in data_paths.iter().enumerate() {
                 let ip = idx_path_of(p);
                 if !ip.is_file() {
-                    return Err(FrontendError::TiMissingFile {
+                    return Err(RadelftError::TiMissingFile {
                         dir: dir.to_path_buf(),
                         device: DEVICES[d].into(),
                         index: Some(format!("{idx:04}")),
@@ -482,7 +482,7 @@ impl TiCapture {
                 let file = File::open(p).map_err(io_err(p))?;
                 let file_bytes = file.metadata().map_err(io_err(p))?.len();
                 if file_bytes % frame_bytes != 0 {
-                    return Err(FrontendError::TiPartialFrame {
+                    return Err(RadelftError::TiPartialFrame {
                         path: p.clone(),
                         file_bytes,
                         frame_bytes,
@@ -490,7 +490,7 @@ impl TiCapture {
                     });
                 }
                 if file_bytes / frame_bytes < valid_frames {
-                    return Err(FrontendError::TiTooFewFrames {
+                    return Err(RadelftError::TiTooFewFrames {
                         path: p.clone(),
                         frames_in_file: file_bytes / frame_bytes,
                         valid_frames,
@@ -499,8 +499,7 @@ impl TiCapture {
                 }
                 files.push(file);
             }
-            let files: [File; 4] =
-                files.try_into().map_err(|_| FrontendError::params("ti", "internal: not 4 files"))?;
+            let files: [File; 4] = files.try_into().map_err(|_| RadelftError::params("ti", "internal: not 4 files"))?;
             captures.push(TiCaptureFile { index: idx, valid_frames, data_paths, master_idx_path, files });
         }
         let mut starts = Vec::with_capacity(captures.len());
@@ -524,7 +523,7 @@ impl TiCapture {
 
     /// Attach the frequency and phase calibration (validated against the sensor); it is
     /// tabulated once here and applied to every frame read afterwards.
-    pub fn with_calibration(mut self, cal: &TiCalibration) -> Result<Self, FrontendError> {
+    pub fn with_calibration(mut self, cal: &TiCalibration) -> Result<Self, RadelftError> {
         self.correction = Some(cal.correction_table(&self.sensor)?);
         Ok(self)
     }
@@ -556,22 +555,22 @@ impl TiCapture {
 
     /// Where output frame `k` (0-based) comes from: (position in [`Self::captures`], 0-based
     /// frame in its data files, ≥ 1 because file frame 0 is skipped).
-    pub fn locate(&self, k: usize) -> Result<(usize, u64), FrontendError> {
+    pub fn locate(&self, k: usize) -> Result<(usize, u64), RadelftError> {
         if k >= self.total {
-            return Err(FrontendError::FrameOutOfRange { index: k, frames: self.total });
+            return Err(RadelftError::FrameOutOfRange { index: k, frames: self.total });
         }
         // The last capture starting at or before k that contributes frames.
         let c = (0..self.captures.len())
             .rev()
             .find(|&c| self.starts[c] <= k && self.captures[c].output_frames() > 0)
-            .ok_or(FrontendError::FrameOutOfRange { index: k, frames: self.total })?;
+            .ok_or(RadelftError::FrameOutOfRange { index: k, frames: self.total })?;
         Ok((c, (k - self.starts[c]) as u64 + 1))
     }
 
     /// Read output frame `k` (0-based) into `out` (shape (samples, loops, 16·T) of the sensor),
     /// calibrated if a calibration is attached. Reuses one byte buffer; no allocation, except
     /// once if `out` is not in standard (C) layout.
-    pub fn read_frame(&mut self, k: usize, out: &mut AdcFrame) -> Result<(), FrontendError> {
+    pub fn read_frame(&mut self, k: usize, out: &mut AdcFrame) -> Result<(), RadelftError> {
         let (c, file_frame) = self.locate(k)?;
         out.check_shape(&self.sensor)?;
         if !out.data.is_standard_layout() {
@@ -581,7 +580,7 @@ impl TiCapture {
         let n_v = RX_COUNT * n_t;
         let offset = file_frame * self.frame_bytes;
         let TiCapture { captures, buf, rx_out, correction, .. } = self;
-        let dst = out.data.as_slice_mut().ok_or_else(|| FrontendError::params("ti", "internal: layout"))?;
+        let dst = out.data.as_slice_mut().ok_or_else(|| RadelftError::params("ti", "internal: layout"))?;
         for d in 0..DEVICES.len() {
             let TiCaptureFile { data_paths, files, .. } = &mut captures[c];
             let (path, file) = (&data_paths[d], &mut files[d]);

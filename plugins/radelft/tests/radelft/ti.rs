@@ -1,5 +1,6 @@
-//! TI MMWCAS cascade capture reader: layout, frame numbering, calibration, bad input, and a
-//! point target through the whole chain.
+//! TI MMWCAS cascade capture reader: layout, frame numbering, calibration, bad input (moved from
+//! the frontend plugin; the point target through capture and frontend is in the root
+//! `tests/radelft_capture.rs`, which may combine plugins).
 
 use std::f64::consts::PI;
 use std::fs::OpenOptions;
@@ -11,100 +12,13 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use radar_ogm::geometry::BinCrop;
-use radar_ogm::{AdcFrame, RadarFrontend, RdaCube, SensorConfig};
-use radar_ogm_frontend::ti::{
+use radar_ogm::{AdcFrame, SensorConfig};
+use radar_ogm_radelft::ti::{
     frame_bytes_per_device, sample_byte_offset, TiCalibration, TiCapture, DEVICES, TI_CASCADE_RX_ID,
 };
-use radar_ogm_frontend::{CascadeFrontend, FrontendError, FrontendParams};
+use radar_ogm_radelft::RadelftError;
 
-use crate::argmax3;
-use crate::sim::{azimuth_of_column, range_of_row, simulate, Target};
-
-/// The RaDelft array (12 TX slots, 16 RX) with `samples` samples (range FFT 2×, cropped to
-/// `crop`) and `loops` loops (Doppler FFT of the same size).
-fn reduced_radelft(name: &str, samples: usize, loops: usize, crop: BinCrop) -> SensorConfig {
-    let mut s = SensorConfig::radelft();
-    s.name = name.into();
-    s.samples_per_chirp = samples;
-    s.chirp_loops = loops;
-    s.range_fft_size = 2 * samples;
-    s.range_crop = crop;
-    s.doppler_fft_size = loops;
-    s.validate().expect("reduced sensor is consistent");
-    s
-}
-
-/// The RaDelft array with 32 samples and 8 loops.
-fn small_sensor() -> SensorConfig {
-    reduced_radelft("radelft-small", 32, 8, BinCrop { start: 4, len: 58 })
-}
-
-/// Write the `_idx.bin` header: 6 little-endian uint32 words, the 4th = valid frames.
-fn write_idx(path: &Path, valid_frames: u32) {
-    let mut bytes = Vec::new();
-    for w in [0xdead_beef_u32, 1, 24, valid_frames, 0, 0] {
-        bytes.extend_from_slice(&w.to_le_bytes());
-    }
-    bytes.extend_from_slice(&0u64.to_le_bytes());
-    std::fs::write(path, bytes).expect("write idx");
-}
-
-fn data_name(d: usize, idx: u32) -> String {
-    format!("{}_{idx:04}_data.bin", DEVICES[d])
-}
-
-/// Encoder in device order (the inverse of the reader's layout): `sample(f, d, n, l, t, r)`
-/// gives (I, Q) of file frame f, device d, sample n, loop l, TX slot t, device RX r.
-fn write_capture_raw(
-    dir: &Path,
-    sensor: &SensorConfig,
-    idx: u32,
-    file_frames: usize,
-    valid_frames: u32,
-    sample: impl Fn(usize, usize, usize, usize, usize, usize) -> (i16, i16),
-) {
-    let (n_s, n_l, n_t) = (sensor.samples_per_chirp, sensor.chirp_loops, sensor.tx_slots());
-    for (d, device) in DEVICES.iter().enumerate() {
-        let mut bytes = Vec::with_capacity(file_frames * frame_bytes_per_device(sensor) as usize);
-        for f in 0..file_frames {
-            for l in 0..n_l {
-                for t in 0..n_t {
-                    for n in 0..n_s {
-                        for r in 0..4 {
-                            let (i, q) = sample(f, d, n, l, t, r);
-                            bytes.extend_from_slice(&i.to_le_bytes());
-                            bytes.extend_from_slice(&q.to_le_bytes());
-                        }
-                    }
-                }
-            }
-        }
-        std::fs::write(dir.join(data_name(d, idx)), bytes).expect("write data");
-        write_idx(&dir.join(format!("{device}_{idx:04}_idx.bin")), valid_frames);
-    }
-}
-
-/// Encode AdcFrames (output order, channel 16·t + k) into a capture index: file frame 0 is a
-/// junk frame (it must be skipped), file frames 1.. are `frames`.
-fn write_capture_frames(dir: &Path, sensor: &SensorConfig, idx: u32, frames: &[Vec<(i16, i16)>]) {
-    let (n_l, n_v) = (sensor.chirp_loops, sensor.virtual_channels());
-    // Device-order RX g → output RX k.
-    let mut k_of_g = [0usize; 16];
-    for (k, &id) in TI_CASCADE_RX_ID.iter().enumerate() {
-        k_of_g[id - 1] = k;
-    }
-    write_capture_raw(dir, sensor, idx, frames.len() + 1, frames.len() as u32 + 1, |f, d, n, l, t, r| {
-        if f == 0 {
-            return (i16::MAX, i16::MIN);
-        }
-        let v = 16 * t + k_of_g[4 * d + r];
-        frames[f - 1][(n * n_l + l) * n_v + v]
-    });
-}
-
-fn quantise(adc: &AdcFrame, scale: f32) -> Vec<(i16, i16)> {
-    adc.data.iter().map(|x| ((x.re * scale).round() as i16, (x.im * scale).round() as i16)).collect()
-}
+use crate::capture_writer::{data_name, quantise, reduced_radelft, small_sensor, write_capture_frames, write_capture_raw, write_idx};
 
 /// (device, n, l, t, r, byte offset in the frame, I, Q, output channel v).
 type Poke = (usize, usize, usize, usize, usize, u64, i16, i16, usize);
@@ -156,14 +70,14 @@ fn radelft_layout_hand_computed_offsets() {
     }
     let nonzero = adc.data.iter().filter(|x| x.re != 0.0 || x.im != 0.0).count();
     assert_eq!(nonzero, pokes.len(), "nothing else is non-zero");
-    assert!(matches!(cap.read_frame(1, &mut adc), Err(FrontendError::FrameOutOfRange { index: 1, frames: 1 })));
+    assert!(matches!(cap.read_frame(1, &mut adc), Err(RadelftError::FrameOutOfRange { index: 1, frames: 1 })));
 }
 
 /// The RX reorder table itself, spelled out per radelft.md §1.
 #[test]
 fn rx_reorder_table() {
     assert_eq!(TI_CASCADE_RX_ID, [13, 14, 15, 16, 1, 2, 3, 4, 9, 10, 11, 12, 5, 6, 7, 8]);
-    let map = radar_ogm_frontend::ti::device_rx_to_output();
+    let map = radar_ogm_radelft::ti::device_rx_to_output();
     // Device-order RX 1 (master RX 1) → output 5 (1-based); RX 13 (slave3 RX 1) → output 1.
     assert_eq!(map[0], 4);
     assert_eq!(map[12], 0);
@@ -216,7 +130,7 @@ fn frame_skip_and_numbering_across_captures() {
         );
         assert_eq!(cap.locate(k).expect("locate"), (if idx == 2 { 0 } else { 1 }, f as u64));
     }
-    assert!(matches!(cap.read_frame(3, &mut adc), Err(FrontendError::FrameOutOfRange { index: 3, frames: 3 })));
+    assert!(matches!(cap.read_frame(3, &mut adc), Err(RadelftError::FrameOutOfRange { index: 3, frames: 3 })));
 }
 
 fn random_calibration(s: &SensorConfig, rng: &mut ChaCha8Rng, fs_ratio: f64) -> TiCalibration {
@@ -340,7 +254,7 @@ fn calibration_json_field_names() {
     assert!(table.iter().all(|c| (c - Complex32::new(1.0, 0.0)).norm() < 1e-6));
 }
 
-fn err_of<T: std::fmt::Debug>(r: Result<T, FrontendError>) -> FrontendError {
+fn err_of<T: std::fmt::Debug>(r: Result<T, RadelftError>) -> RadelftError {
     r.expect_err("bad input must fail")
 }
 
@@ -356,13 +270,13 @@ fn bad_captures_give_typed_errors() {
 
     let empty = tempfile::tempdir().expect("tempdir");
     let e = err_of(TiCapture::open(empty.path(), &s));
-    assert!(matches!(&e, FrontendError::TiMissingFile { device, index: None, .. } if device == "master"), "{e}");
+    assert!(matches!(&e, RadelftError::TiMissingFile { device, index: None, .. } if device == "master"), "{e}");
 
     let dir = fresh();
     std::fs::remove_file(dir.path().join(data_name(2, 0))).expect("rm");
     let e = err_of(TiCapture::open(dir.path(), &s));
     assert!(
-        matches!(&e, FrontendError::TiMissingFile { device, index: Some(i), .. } if device == "slave2" && i == "0000"),
+        matches!(&e, RadelftError::TiMissingFile { device, index: Some(i), .. } if device == "slave2" && i == "0000"),
         "{e}"
     );
 
@@ -370,7 +284,7 @@ fn bad_captures_give_typed_errors() {
     std::fs::remove_file(dir.path().join("slave3_0000_idx.bin")).expect("rm");
     let e = err_of(TiCapture::open(dir.path(), &s));
     assert!(
-        matches!(&e, FrontendError::TiMissingFile { device, what, .. } if device == "slave3" && what.contains("index file")),
+        matches!(&e, RadelftError::TiMissingFile { device, what, .. } if device == "slave3" && what.contains("index file")),
         "{e}"
     );
 
@@ -378,18 +292,18 @@ fn bad_captures_give_typed_errors() {
     let dir = fresh();
     std::fs::copy(dir.path().join(data_name(1, 0)), dir.path().join(data_name(1, 1))).expect("cp");
     let e = err_of(TiCapture::open(dir.path(), &s));
-    assert!(matches!(&e, FrontendError::TiMismatchedIndices { device, .. } if device == "slave1"), "{e}");
+    assert!(matches!(&e, RadelftError::TiMismatchedIndices { device, .. } if device == "slave1"), "{e}");
 
     // The index between the first and second underscore differs from the one before `_data.bin`.
     let dir = fresh();
     std::fs::write(dir.path().join("master_0001_x_0002_data.bin"), b"").expect("write");
     let e = err_of(TiCapture::open(dir.path(), &s));
-    assert!(matches!(&e, FrontendError::TiBadFileName { .. }), "{e}");
+    assert!(matches!(&e, RadelftError::TiBadFileName { .. }), "{e}");
 
     let dir = fresh();
     std::fs::write(dir.path().join("slave2_00a0_data.bin"), b"").expect("write");
     let e = err_of(TiCapture::open(dir.path(), &s));
-    assert!(matches!(&e, FrontendError::TiBadFileName { .. }), "{e}");
+    assert!(matches!(&e, RadelftError::TiBadFileName { .. }), "{e}");
 
     // Not a whole number of frames.
     let dir = fresh();
@@ -398,7 +312,7 @@ fn bad_captures_give_typed_errors() {
     drop(f);
     let e = err_of(TiCapture::open(dir.path(), &s));
     assert!(
-        matches!(&e, FrontendError::TiPartialFrame { file_bytes, frame_bytes, .. } if *file_bytes == 3 * fb as u64 + 3 && *frame_bytes == fb as u64),
+        matches!(&e, RadelftError::TiPartialFrame { file_bytes, frame_bytes, .. } if *file_bytes == 3 * fb as u64 + 3 && *frame_bytes == fb as u64),
         "{e}"
     );
 
@@ -406,27 +320,27 @@ fn bad_captures_give_typed_errors() {
     let dir = fresh();
     write_idx(&dir.path().join("master_0000_idx.bin"), 4);
     let e = err_of(TiCapture::open(dir.path(), &s));
-    assert!(matches!(&e, FrontendError::TiTooFewFrames { frames_in_file: 3, valid_frames: 4, .. }), "{e}");
+    assert!(matches!(&e, RadelftError::TiTooFewFrames { frames_in_file: 3, valid_frames: 4, .. }), "{e}");
 
     // idx header too short for the 4th word.
     let dir = fresh();
     std::fs::write(dir.path().join("master_0000_idx.bin"), [0u8; 15]).expect("write");
     let e = err_of(TiCapture::open(dir.path(), &s));
-    assert!(matches!(&e, FrontendError::TiIdxHeaderTooShort { bytes: 15, needed: 16, .. }), "{e}");
+    assert!(matches!(&e, RadelftError::TiIdxHeaderTooShort { bytes: 15, needed: 16, .. }), "{e}");
 
     // A sensor without 4 × 4 RX.
     let dir = fresh();
     let e = err_of(TiCapture::open(dir.path(), &SensorConfig::compact()));
-    assert!(matches!(&e, FrontendError::InvalidParams { field, .. } if field == "virtual_array.rx_azimuth"), "{e}");
+    assert!(matches!(&e, RadelftError::InvalidParams { field, .. } if field == "virtual_array.rx_azimuth"), "{e}");
 
     // A wrong-sized output buffer, an out-of-range frame.
     let mut cap = TiCapture::open(dir.path(), &s).expect("open");
     assert_eq!(cap.frames(), 2);
     let mut wrong = AdcFrame::zeros(&SensorConfig::radelft());
-    assert!(matches!(err_of(cap.read_frame(0, &mut wrong)), FrontendError::Core(_)));
+    assert!(matches!(err_of(cap.read_frame(0, &mut wrong)), RadelftError::Core(_)));
     let mut adc = AdcFrame::zeros(&s);
-    assert!(matches!(err_of(cap.read_frame(2, &mut adc)), FrontendError::FrameOutOfRange { index: 2, frames: 2 }));
-    assert!(matches!(err_of(cap.read_frame(usize::MAX, &mut adc)), FrontendError::FrameOutOfRange { .. }));
+    assert!(matches!(err_of(cap.read_frame(2, &mut adc)), RadelftError::FrameOutOfRange { index: 2, frames: 2 }));
+    assert!(matches!(err_of(cap.read_frame(usize::MAX, &mut adc)), RadelftError::FrameOutOfRange { .. }));
     cap.read_frame(1, &mut adc).expect("in range");
 
     // Zero valid frames: an empty, readable capture.
@@ -467,39 +381,13 @@ fn bad_calibrations_give_typed_errors() {
         let mut c = good.clone();
         break_it(&mut c);
         let e = err_of(c.validate(&s, Path::new("c.json")));
-        assert!(matches!(&e, FrontendError::Calibration { field: f, .. } if f == field), "{field}: {e}");
+        assert!(matches!(&e, RadelftError::Calibration { field: f, .. } if f == field), "{field}: {e}");
     }
     let e = err_of(TiCalibration::from_json_str("{\"RangeMat\": 3}", Path::new("c.json")));
-    assert!(matches!(&e, FrontendError::Calibration { .. }), "{e}");
+    assert!(matches!(&e, RadelftError::Calibration { .. }), "{e}");
     // The TX-slot count must match the sensor's.
     let mut three_tx = s.clone();
     three_tx.virtual_array.tx_azimuth.truncate(3);
     three_tx.virtual_array.tx_elevation.truncate(3);
-    assert!(matches!(err_of(good.validate(&three_tx, Path::new("c.json"))), FrontendError::Calibration { .. }));
-}
-
-/// A point target encoded into a TI capture, read back, through `CascadeFrontend`: its peak
-/// lands at the expected range row, zero Doppler and azimuth column, as the unquantised frame.
-#[test]
-fn point_target_through_capture_and_frontend() {
-    let s = reduced_radelft("radelft-e2e", 64, 16, BinCrop { start: 10, len: 116 });
-    let (row, col) = (57.3, 141.6);
-    let adc = simulate(&s, &[Target::new(range_of_row(&s, row), 0.0, azimuth_of_column(&s, col))], 0.01, 5);
-    let dir = tempfile::tempdir().expect("tempdir");
-    write_capture_frames(dir.path(), &s, 3, &[quantise(&adc, 4000.0)]);
-
-    let mut cap = TiCapture::open(dir.path(), &s).expect("open");
-    assert_eq!(cap.frames(), 1);
-    let mut read = AdcFrame::zeros(&s);
-    cap.read_frame(0, &mut read).expect("read");
-    let mut fe = CascadeFrontend::new(s.clone(), FrontendParams::default()).expect("frontend");
-    let mut cube = RdaCube::zeros(fe.geometry());
-    fe.process(&read, &mut cube).expect("process");
-    let (r, d, a) = argmax3(&cube);
-    assert!(r.abs_diff(57) <= 1, "range row {r}, expected {row}");
-    assert_eq!(d, 8, "zero Doppler is bin D/2");
-    assert!(a.abs_diff(142) <= 1, "azimuth column {a}, expected {col}");
-    let mut reference = RdaCube::zeros(fe.geometry());
-    fe.process(&adc, &mut reference).expect("process");
-    assert_eq!(argmax3(&reference), (r, d, a), "same peak as the unquantised frame");
+    assert!(matches!(err_of(good.validate(&three_tx, Path::new("c.json"))), RadelftError::Calibration { .. }));
 }
