@@ -38,13 +38,27 @@ fn elevation_dopfold_and_timestamps_read_back() {
     let (r, d, a) = g.cube_shape();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("Ele_Frame_1.mat");
-    write_mat(&p, &[("elevationIndex", &[r, d, a], MatData::U8(col_major((r, d, a), |r, d, a| ((r + 2 * d + 3 * a) % 34 + 1) as u8)))]);
+    write_mat(
+        &p,
+        &[(
+            "elevationIndex",
+            &[r, d, a],
+            MatData::U8(col_major((r, d, a), |r, d, a| ((r + 2 * d + 3 * a) % 34 + 1) as u8)),
+        )],
+    );
     let e = mat::read_ele(&p, &g).unwrap();
     assert_eq!(e[[5, 7, 11]], ((5 + 14 + 33) % 34 + 1) as u8);
     assert_eq!(e[[r - 1, d - 1, a - 1]], ((r - 1 + 2 * (d - 1) + 3 * (a - 1)) % 34 + 1) as u8);
 
     let p = dir.path().join("DopFold_Frame_1.mat");
-    write_mat(&p, &[("dopplerFold", &[r, d], MatData::I16((0..d).flat_map(|id| (0..r).map(move |ir| (ir * 7) as i16 - id as i16)).collect()))]);
+    write_mat(
+        &p,
+        &[(
+            "dopplerFold",
+            &[r, d],
+            MatData::I16((0..d).flat_map(|id| (0..r).map(move |ir| (ir * 7) as i16 - id as i16)).collect()),
+        )],
+    );
     let f = mat::read_dopfold(&p, &g).unwrap();
     assert_eq!(f[[9, 4]], 9 * 7 - 4);
 

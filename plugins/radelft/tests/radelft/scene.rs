@@ -55,7 +55,7 @@ fn offsets_beyond_the_limits_missing_odometry_and_duplicates_are_skipped_with_re
     assert_eq!(scene.frame_numbers(), vec![1, 2, 4, 7]);
     match &scene.skipped()[0].reason {
         RadarSkip::LidarOffset { nearest_s: Some(d), limit_s } => {
-            X
+            assert!((d - 0.060).abs() < 1e-6, "nearest is the moved sweep, 60 ms away: {d}");
             assert_eq!(*limit_s, 0.05);
         }
         other => panic!("{other:?}"),
@@ -102,7 +102,8 @@ fn odometry_variants_and_bad_topics() {
     .unwrap();
     let t = odometry::read_topic(&p).unwrap();
     assert_eq!(t.times, vec![5.5, 6.0]);
-    std::fs::write(&p, "{\"topic_info\": {\"name\": \"x\"}, \"messages\": [{\"_timestamp_ns\": 1, \"speed\": 3}]}").unwrap();
+    std::fs::write(&p, "{\"topic_info\": {\"name\": \"x\"}, \"messages\": [{\"_timestamp_ns\": 1, \"speed\": 3}]}")
+        .unwrap();
     let e = odometry::read_topic(&p).unwrap_err();
     assert!(matches!(e, RadelftError::Odometry { .. }), "{e}");
     assert!(e.to_string().contains("a.topic.json") && e.to_string().contains("\"speed\""), "{e}");
@@ -138,9 +139,16 @@ fn lidar_files_structured_plain_fortran_and_unreadable() {
     std::fs::write(&p, &bytes).unwrap();
     assert_eq!(lidar::read_sweep(&p).unwrap().points, vec![[1.0, 2.0, 3.0, 0.0], [4.0, 5.0, 6.0, 0.0]]);
     // Unreadable: no x/y/z fields, truncated, not npy.
-    std::fs::write(&p, npy_preamble("{'descr': [('a', '<f4'), ('b', '<f4')], 'fortran_order': False, 'shape': (1,), }")).unwrap();
+    std::fs::write(
+        &p,
+        npy_preamble("{'descr': [('a', '<f4'), ('b', '<f4')], 'fortran_order': False, 'shape': (1,), }"),
+    )
+    .unwrap();
     let e = lidar::read_sweep(&p).unwrap_err();
-    assert!(matches!(e, RadelftError::Lidar { .. }) && e.to_string().contains("s.npy") && e.to_string().contains("a: <f4"), "{e}");
+    assert!(
+        matches!(e, RadelftError::Lidar { .. }) && e.to_string().contains("s.npy") && e.to_string().contains("a: <f4"),
+        "{e}"
+    );
     let mut bytes = npy_preamble("{'descr': '<f4', 'fortran_order': False, 'shape': (10, 4), }");
     bytes.extend_from_slice(&[0; 12]);
     std::fs::write(&p, &bytes).unwrap();

@@ -18,7 +18,9 @@ use radar_ogm_radelft::ti::{
 };
 use radar_ogm_radelft::RadelftError;
 
-use crate::capture_writer::{data_name, quantise, reduced_radelft, small_sensor, write_capture_frames, write_capture_raw, write_idx};
+use crate::capture_writer::{
+    data_name, quantise, reduced_radelft, small_sensor, write_capture_frames, write_capture_raw, write_idx,
+};
 
 /// (device, n, l, t, r, byte offset in the frame, I, Q, output channel v).
 type Poke = (usize, usize, usize, usize, usize, u64, i16, i16, usize);
