@@ -20,8 +20,8 @@ use std::time::Instant;
 use ndarray::{Array3, ArrayD, Ix3};
 use radar_ogm::{Estimate, EstimatorInput, OccupancyEstimator, PolarGeometry, RdaCube};
 use radar_ogm_onnx::{
-    FirstReturnEstimator, FirstReturnParams, ModelKind, OnnxModel, PolarNetEstimator, PolarNetParams, SessionParams, ThreadPool,
-    TemporalEstimator, TemporalParams,
+    FirstReturnEstimator, FirstReturnParams, ModelKind, OnnxModel, PolarNetEstimator, PolarNetParams, SessionParams,
+    TemporalEstimator, TemporalParams, ThreadPool,
 };
 
 type AnyResult<T> = Result<T, Box<dyn std::error::Error>>;

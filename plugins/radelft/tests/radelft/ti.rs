@@ -11,16 +11,13 @@ use num_complex::{Complex32, Complex64};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use radar_ogm::geometry::BinCrop;
 use radar_ogm::{AdcFrame, SensorConfig};
 use radar_ogm_radelft::ti::{
     frame_bytes_per_device, sample_byte_offset, TiCalibration, TiCapture, DEVICES, TI_CASCADE_RX_ID,
 };
 use radar_ogm_radelft::RadelftError;
 
-use crate::capture_writer::{
-    data_name, quantise, reduced_radelft, small_sensor, write_capture_frames, write_capture_raw, write_idx,
-};
+use crate::capture_writer::{data_name, small_sensor, write_capture_frames, write_capture_raw, write_idx};
 
 /// (device, n, l, t, r, byte offset in the frame, I, Q, output channel v).
 type Poke = (usize, usize, usize, usize, usize, u64, i16, i16, usize);
