@@ -442,7 +442,7 @@ impl SceneReader {
             || header.shape != [meta.frames, r, d, a]
         {
             return Err(npy_err(
-                &cubes,
+                cubes,
                 format!(
                     "expected little-endian C-order float32 (`<f4`) of shape ({}, {r}, {d}, {a}) (scene.json frames \
                      and geometry), found `{}` {}{}",

@@ -44,7 +44,6 @@ impl From<FrontendError> for radar_ogm::Error {
                 radar_ogm::Error::params(format!("{}.{field}", crate::NAME), reason)
             }
             FrontendError::Io { path, source } => radar_ogm::Error::Io { path, source },
-            other => radar_ogm::Error::plugin(crate::NAME, other),
         }
     }
 }
