@@ -18,8 +18,10 @@ use num_complex::Complex32;
 use radar_ogm::dataset::SceneReader;
 use radar_ogm::{AdcFrame, PolarGeometry, SensorConfig};
 
-/// The subcommands these tests cover; must equal the list `radar-ogm --help` prints.
-const COVERED: [&str; 11] = [
+/// The subcommands these tests cover; must equal the list `radar-ogm --help` prints. (`prepare`'s
+/// happy path on a written RaDelft fixture is `cli/tests/prepare.rs`; its bad input is here.)
+const COVERED: [&str; 12] = [
+    "prepare",
     "frontend",
     "simulate",
     "realism",
@@ -442,7 +444,7 @@ fn frontend_processes_one_frame_and_a_directory() {
     let sensor = SensorConfig::compact();
     let (r, d, a) = PolarGeometry::compact().cube_shape();
     let frame = tmp.path().join("adc.npy");
-    radar_ogm_frontend::io::write_adc_npy(&frame, &adc_frame(&sensor, 1)).unwrap();
+    radar_ogm_radelft::adc_file::write_adc_npy(&frame, &adc_frame(&sensor, 1)).unwrap();
     let cube = tmp.path().join("cube.npy");
     ok([
         OsStr::new("frontend"),
@@ -460,7 +462,8 @@ fn frontend_processes_one_frame_and_a_directory() {
     let dir = tmp.path().join("adc");
     std::fs::create_dir_all(&dir).unwrap();
     for k in 0..3u32 {
-        radar_ogm_frontend::io::write_adc_npy(&dir.join(format!("{k:06}.npy")), &adc_frame(&sensor, k + 2)).unwrap();
+        radar_ogm_radelft::adc_file::write_adc_npy(&dir.join(format!("{k:06}.npy")), &adc_frame(&sensor, k + 2))
+            .unwrap();
     }
     let (cubes, folds) = (tmp.path().join("cubes"), tmp.path().join("folds"));
     ok([
@@ -519,7 +522,8 @@ fn frontend_directory_mode_leaves_nothing_half_written() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("adc");
     std::fs::create_dir_all(&dir).unwrap();
-    radar_ogm_frontend::io::write_adc_npy(&dir.join("000000.npy"), &adc_frame(&SensorConfig::compact(), 1)).unwrap();
+    radar_ogm_radelft::adc_file::write_adc_npy(&dir.join("000000.npy"), &adc_frame(&SensorConfig::compact(), 1))
+        .unwrap();
     std::fs::write(dir.join("000001.npy"), b"\x93NUMPY junk").unwrap();
     let cubes = tmp.path().join("cubes");
     fails(
@@ -554,7 +558,7 @@ fn small_ti_sensor() -> SensorConfig {
 /// An all-zero TI MMWCAS capture (capture index 0) of `file_frames` frames per device; the
 /// reader drops file frame 0, so it has `file_frames − 1` output frames.
 fn write_zero_capture(dir: &Path, sensor: &SensorConfig, file_frames: u32) {
-    use radar_ogm_frontend::ti::{frame_bytes_per_device, DEVICES};
+    use radar_ogm_radelft::ti::{frame_bytes_per_device, DEVICES};
     std::fs::create_dir_all(dir).unwrap();
     let bytes = vec![0u8; file_frames as usize * frame_bytes_per_device(sensor) as usize];
     for device in DEVICES {
@@ -603,20 +607,20 @@ fn frontend_ti_capture_honours_and_checks_frames() {
         fails(frontend(bad, &never), &["--frames", bad]);
         assert!(!never.exists(), "--frames {bad}: output folder created");
     }
-    // `--frames` without a capture is refused before anything is read.
+    // `--frames` without a capture is refused (by clap or by the command) before anything is
+    // read or written.
     let never = tmp.path().join("never.npy");
-    fails(
-        [
-            OsStr::new("frontend"),
-            OsStr::new("--adc"),
-            p(&tmp.path().join("x.npy")),
-            OsStr::new("--frames"),
-            OsStr::new("0..1"),
-            OsStr::new("--out"),
-            p(&never),
-        ],
-        &["--frames", "--ti-capture"],
-    );
+    let r = run([
+        OsStr::new("frontend"),
+        OsStr::new("--adc"),
+        p(&tmp.path().join("x.npy")),
+        OsStr::new("--frames"),
+        OsStr::new("0..1"),
+        OsStr::new("--out"),
+        p(&never),
+    ]);
+    assert!(matches!(r.code, Some(1 | 2)), "exit code {:?}: {}", r.code, r.stderr);
+    assert!(r.stderr.contains("--ti-capture"), "{}", r.stderr);
     assert!(!never.exists());
 }
 
@@ -720,4 +724,22 @@ fn detect_finds_a_planted_target_on_a_map_and_in_a_cube() {
         &["nan_map.npy"],
     );
     assert!(!never.exists());
+}
+
+#[test]
+fn prepare_refuses_a_missing_dataset_naming_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (missing, out) = (tmp.path().join("no-radelft-here"), tmp.path().join("prepared"));
+    fails(
+        [
+            OsStr::new("prepare"),
+            OsStr::new("--radelft"),
+            p(&missing),
+            OsStr::new("--out"),
+            p(&out),
+            OsStr::new("--quiet"),
+        ],
+        &["no-radelft-here"],
+    );
+    assert!(files_in(&out).is_empty(), "nothing prepared: {:?}", files_in(&out));
 }
