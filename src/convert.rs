@@ -22,6 +22,7 @@ pub fn open_grid_to_first_return(open: &Array2<bool>, mask: &ValidMask) -> Resul
 /// Probability thresholds that turn an occupancy probability into three states:
 /// p < `free_below` → free, p > `occupied_above` → occupied, otherwise unknown.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StateThresholds {
     /// Free when P(occupied) is below this.
     pub free_below: f64,

@@ -42,10 +42,17 @@ impl RdaCube {
         let slice = data.as_slice().unwrap_or(&[]);
         if let Some(i) = slice.iter().position(|v| !v.is_finite() || *v < 0.0) {
             let (d, a) = (expected.1, expected.2);
-            return Err(Error::NonFinite {
-                what: "RdaCube magnitude (must be finite and ≥ 0)".into(),
-                location: format!("(range {}, doppler {}, azimuth {})", i / (d * a), (i / a) % d, i % a),
-                value: slice[i] as f64,
+            let location = format!("(range {}, doppler {}, azimuth {})", i / (d * a), (i / a) % d, i % a);
+            let value = slice[i] as f64;
+            return Err(if value.is_finite() {
+                Error::InvalidValue {
+                    what: "RdaCube magnitude".into(),
+                    location,
+                    value,
+                    requirement: "a linear magnitude must be ≥ 0".into(),
+                }
+            } else {
+                Error::NonFinite { what: "RdaCube magnitude".into(), location, value }
             });
         }
         Ok(RdaCube { data })
@@ -64,10 +71,18 @@ impl RdaCube {
         self.data.view_mut()
     }
     /// The flat row-major data.
+    #[allow(
+        clippy::expect_used,
+        reason = "every constructor (zeros, from_array) stores a standard-layout array and views cannot re-stride it"
+    )]
     pub fn as_slice(&self) -> &[f32] {
         self.data.as_slice().expect("RdaCube is always standard layout")
     }
     /// The flat row-major data, mutable.
+    #[allow(
+        clippy::expect_used,
+        reason = "every constructor (zeros, from_array) stores a standard-layout array and views cannot re-stride it"
+    )]
     pub fn as_slice_mut(&mut self) -> &mut [f32] {
         self.data.as_slice_mut().expect("RdaCube is always standard layout")
     }

@@ -17,7 +17,7 @@
 //! more than one cube.
 
 use std::fs::File;
-use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
@@ -57,8 +57,14 @@ pub fn row_to_pose(row: &[f64], what: &str) -> Result<Isometry3<f64>> {
         return Err(Error::NonFinite { what: what.into(), location: format!("component {i}"), value: row[i] });
     }
     let q = Quaternion::new(row[6], row[3], row[4], row[5]);
-    if q.norm() < 1e-9 {
-        return Err(Error::shape(what, "a non-zero quaternion", "zero quaternion"));
+    let norm = q.norm();
+    if norm < 1e-9 {
+        return Err(Error::InvalidValue {
+            what: what.into(),
+            location: "quaternion (qx, qy, qz, qw)".into(),
+            value: norm,
+            requirement: "the quaternion's norm must be > 1e-9 (a rotation)".into(),
+        });
     }
     Ok(Isometry3::from_parts(Translation3::new(row[0], row[1], row[2]), UnitQuaternion::from_quaternion(q)))
 }
@@ -129,7 +135,9 @@ fn cube_header(path: &Path, frames: usize, r: usize, d: usize, a: usize) -> Resu
 pub struct SceneWriter {
     dir: PathBuf,
     meta: SceneMeta,
-    cubes: BufWriter<File>,
+    /// `cubes.npy` under a temporary name until [`finish`](Self::finish) (crate::atomic).
+    cubes: File,
+    cubes_temp: PathBuf,
     timestamps: Vec<f64>,
     poses: Vec<Pose7>,
     lidar_times: Vec<f64>,
@@ -144,13 +152,15 @@ impl SceneWriter {
         let dir = dir.as_ref().to_path_buf();
         std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
         let path = dir.join("cubes.npy");
-        let mut cubes = BufWriter::new(File::create(&path).map_err(io_err(&path))?);
+        let cubes_temp = crate::atomic::temp_path(&path);
+        let mut cubes = File::create(&cubes_temp).map_err(io_err(&path))?;
         let (r, d, a) = meta.geometry.cube_shape();
         cubes.write_all(&cube_header(&path, meta.frames, r, d, a)?).map_err(io_err(&path))?;
         Ok(SceneWriter {
             dir,
             meta,
             cubes,
+            cubes_temp,
             timestamps: Vec::new(),
             poses: Vec::new(),
             lidar_times: Vec::new(),
@@ -243,11 +253,13 @@ impl SceneWriter {
         let frames = self.timestamps.len();
         if frames != self.meta.frames {
             let (r, d, a) = self.meta.geometry.cube_shape();
-            let f = self.cubes.get_mut();
+            let f = &mut self.cubes;
             f.seek(SeekFrom::Start(0)).map_err(io_err(&path))?;
             f.write_all(&cube_header(&path, frames, r, d, a)?).map_err(io_err(&path))?;
             self.meta.frames = frames;
         }
+        std::fs::rename(&self.cubes_temp, &path).map_err(io_err(&path))?;
+        self.cubes_temp = PathBuf::new();
         npy::write(&self.dir.join("timestamps.npy"), &Array1::from(self.timestamps.clone()))?;
         let flat: Vec<f64> = self.poses.iter().flatten().copied().collect();
         let poses = Array2::from_shape_vec((frames, 7), flat).map_err(|e| npy_err(&self.dir, e))?;
@@ -256,16 +268,25 @@ impl SceneWriter {
             npy::write(&self.dir.join("lidar_timestamps.npy"), &Array1::from(self.lidar_times.clone()))?;
         }
         write_meta(&self.dir, &self.meta)?;
-        Ok(self.meta)
+        Ok(self.meta.clone())
     }
 }
 
-/// Write `scene.json`.
+impl Drop for SceneWriter {
+    /// An unfinished scene leaves no `cubes.npy`: its temporary file is removed.
+    fn drop(&mut self) {
+        if !self.cubes_temp.as_os_str().is_empty() {
+            let _ = std::fs::remove_file(&self.cubes_temp);
+        }
+    }
+}
+
+/// Write `scene.json` (atomically: temporary name, then rename).
 pub fn write_meta(dir: &Path, meta: &SceneMeta) -> Result<()> {
     let path = dir.join("scene.json");
     let json =
         serde_json::to_string_pretty(meta).map_err(|source| Error::Json { what: "scene.json".into(), source })?;
-    std::fs::write(&path, json).map_err(io_err(&path))
+    crate::atomic::write(&path, json.as_bytes())
 }
 
 /// Write `first_return.npy` ((T, A) int16) and `valid_mask.npy` ((R, A) uint8).
@@ -280,6 +301,51 @@ pub fn write_labels(dir: &Path, first_returns: &[FirstReturn], mask: &ValidMask)
     }
     npy::write(&dir.join("first_return.npy"), &arr)?;
     npy::write(&dir.join("valid_mask.npy"), &mask.to_u8())
+}
+
+/// `timestamps.npy`: finite and strictly increasing (a backwards or repeated time is refused,
+/// naming the file and the frame).
+fn check_timestamps(path: &Path, times: &[f64]) -> Result<()> {
+    if let Some(i) = times.iter().position(|t| !t.is_finite()) {
+        return Err(npy_err(path, format!("frame {i}: timestamp {} is not a finite number of seconds", times[i])));
+    }
+    if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
+        let what = if times[i] == times[i - 1] { "repeats" } else { "goes back from" };
+        return Err(npy_err(
+            path,
+            format!(
+                "timestamps must be strictly increasing: frame {i} at {} s {what} frame {} at {} s",
+                times[i],
+                i - 1,
+                times[i - 1]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Every `lidar/NNNNNN.npy` belongs to a radar frame (NNNNNN < frames): a sweep without a radar
+/// frame is left over from another run, or the frame count is wrong.
+fn check_lidar_frames(dir: &Path, frames: usize) -> Result<()> {
+    let lidar = dir.join("lidar");
+    let Ok(entries) = std::fs::read_dir(&lidar) else {
+        return Ok(());
+    };
+    for entry in entries {
+        let path = entry.map_err(io_err(&lidar))?.path();
+        let index = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_suffix(".npy"))
+            .and_then(|stem| stem.parse::<usize>().ok());
+        if let Some(index) = index.filter(|&i| i >= frames) {
+            return Err(npy_err(
+                &path,
+                format!("a LiDAR sweep for frame {index}, but the scene has {frames} radar frame(s) (scene.json frames)"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads a scene folder; also a [`FrameSource`] over its frames (cubes plus saved LiDAR).
@@ -338,10 +404,23 @@ impl SceneReader {
             .map(|(t, row)| row_to_pose(row.as_slice().unwrap_or(&[]), &format!("{} row {t}", poses_path.display())))
             .collect::<Result<Vec<_>>>()?;
         let timestamps = timestamps.to_vec();
-        let odometry = OdometryTrack::new(timestamps.clone(), poses)?;
+        check_timestamps(&ts_path, &timestamps)?;
+        let odometry = OdometryTrack::new(timestamps.clone(), poses)
+            .map_err(|e| npy_err(&poses_path, format!("with {}: {e}", ts_path.display())))?;
         let lt_path = dir.join("lidar_timestamps.npy");
-        let lidar_times =
-            if lt_path.exists() { Some(npy::read::<f64, ndarray::Ix1>(&lt_path)?.to_vec()) } else { None };
+        let lidar_times = if lt_path.exists() {
+            let times = npy::read::<f64, ndarray::Ix1>(&lt_path)?.to_vec();
+            if times.len() != meta.frames {
+                return Err(npy_err(&lt_path, format!("{} sweep times for {} frames", times.len(), meta.frames)));
+            }
+            if let Some(i) = times.iter().position(|t| t.is_infinite()) {
+                return Err(npy_err(&lt_path, format!("frame {i}: sweep time {} (finite, or NaN for no sweep)", times[i])));
+            }
+            Some(times)
+        } else {
+            None
+        };
+        check_lidar_frames(&dir, meta.frames)?;
         Ok(SceneReader { dir, meta, timestamps, odometry, cube_offset: header.data_offset, lidar_times, cursor: 0 })
     }
 
@@ -418,6 +497,9 @@ impl SceneReader {
 
     /// The saved LiDAR sweep of frame `t`, if any.
     pub fn lidar(&self, t: usize) -> Result<Option<LidarSweep>> {
+        let Some(&radar_time) = self.timestamps.get(t) else {
+            return Err(Error::shape("scene frame index", format!("< {}", self.meta.frames), t));
+        };
         let path = self.dir.join("lidar").join(format!("{t:06}.npy"));
         if !path.exists() {
             return Ok(None);
@@ -430,7 +512,7 @@ impl SceneReader {
             arr.outer_iter().map(|p| [p[0], p[1], p[2], if p.len() == 4 { p[3] } else { 0.0 }]).collect();
         let cloud = PointCloud::new(points).map_err(|e| npy_err(&path, e))?;
         let timestamp = self.lidar_times.as_ref().and_then(|v| v.get(t).copied()).filter(|v| v.is_finite());
-        Ok(Some(LidarSweep { timestamp: timestamp.unwrap_or(self.timestamps[t]), cloud }))
+        Ok(Some(LidarSweep { timestamp: timestamp.unwrap_or(radar_time), cloud }))
     }
 
     /// `first_return.npy` as per-frame first returns.

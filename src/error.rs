@@ -33,6 +33,18 @@ pub enum Error {
         /// The offending value.
         value: f64,
     },
+    /// A finite value breaks a requirement (a negative magnitude, a zero quaternion).
+    #[error("{what}: value {value} at {location} is invalid ({requirement})")]
+    InvalidValue {
+        /// Which quantity.
+        what: String,
+        /// Where (index, row/column, frame).
+        location: String,
+        /// The offending value.
+        value: f64,
+        /// What the value must satisfy, e.g. `"must be ≥ 0"`.
+        requirement: String,
+    },
     /// A probability row does not sum to one.
     #[error("{what}: row {row} sums to {sum} (off by {:.3e}, tolerance {tolerance:.1e})", (sum - 1.0).abs())]
     NotNormalised {

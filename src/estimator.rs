@@ -164,6 +164,7 @@ impl<T: OccupancyEstimator + ?Sized> OccupancyEstimator for Box<T> {
 /// Serde config naming an estimator and its parameters:
 /// `{"kind": "cfar-ism", "params": {...}}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EstimatorConfig {
     /// Registry name.
     pub kind: String,

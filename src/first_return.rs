@@ -15,11 +15,12 @@ impl FirstReturn {
     /// Build from per-column indices (each in 0..=R, R = no-hit).
     pub fn new(bins: Vec<usize>, range_bins: usize) -> Result<Self> {
         if let Some((a, &b)) = bins.iter().enumerate().find(|(_, &b)| b > range_bins) {
-            return Err(Error::shape(
-                format!("first return of azimuth column {a}"),
-                format!("a range bin in 0..={range_bins} ({range_bins} = no-hit)"),
-                b,
-            ));
+            return Err(Error::InvalidValue {
+                what: "first return".into(),
+                location: format!("azimuth column {a}"),
+                value: b as f64,
+                requirement: format!("a range bin in 0..={range_bins}, {range_bins} = no-hit"),
+            });
         }
         Ok(FirstReturn { bins, range_bins })
     }
@@ -32,7 +33,12 @@ impl FirstReturn {
         let mut bins = Vec::with_capacity(values.len());
         for (a, &v) in values.iter().enumerate() {
             if v < 0 {
-                return Err(Error::shape(format!("first return of azimuth column {a}"), "≥ 0", v));
+                return Err(Error::InvalidValue {
+                    what: "first return".into(),
+                    location: format!("azimuth column {a}"),
+                    value: v as f64,
+                    requirement: format!("a range bin in 0..={range_bins}, {range_bins} = no-hit"),
+                });
             }
             bins.push(v as usize);
         }

@@ -52,8 +52,12 @@
 //! `nalgebra::Isometry3<f64>` (world ← vehicle), extrinsics vehicle ← sensor. The no-hit
 //! index of a column is R. See `DESIGN.md` for the full contract.
 #![deny(missing_docs)]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
+// targeted `allow` with the reason it cannot fail. Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod accumulate;
+pub mod atomic;
 pub mod adc;
 pub mod check;
 pub mod convert;

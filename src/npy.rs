@@ -13,12 +13,13 @@
 //! [`Error::Io`]. Every message names the file.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufReader, Read};
 use std::path::Path;
 
 use ndarray::{ArrayBase, ArrayD, Dimension, IxDyn, ShapeBuilder};
 use num_complex::{Complex32, Complex64};
 
+use crate::atomic::AtomicFile;
 use crate::error::{Error, Result};
 
 /// Element types of `.npy` files this module reads and writes.
@@ -526,12 +527,12 @@ where
     S: ndarray::Data<Elem = T>,
     D: Dimension,
 {
-    let file = File::create(path).map_err(io_err(path))?;
-    let mut out = BufWriter::new(file);
-    out.write_all(&header_bytes(T::DTYPE, array.shape(), options)).map_err(io_err(path))?;
+    // Written under a temporary name and renamed when complete (crate::atomic).
+    let mut out = AtomicFile::create(path)?;
+    out.write_all(&header_bytes(T::DTYPE, array.shape(), options))?;
     let mut buf = Vec::with_capacity(1 << 16);
-    let flush = |buf: &mut Vec<u8>, out: &mut BufWriter<File>| -> Result<()> {
-        out.write_all(buf).map_err(io_err(path))?;
+    let flush = |buf: &mut Vec<u8>, out: &mut AtomicFile| -> Result<()> {
+        out.write_all(buf)?;
         buf.clear();
         Ok(())
     };
@@ -552,7 +553,7 @@ where
         }
     }
     flush(&mut buf, &mut out)?;
-    out.flush().map_err(io_err(path))
+    out.commit()
 }
 
 /// Encode `values` as little-endian bytes of their dtype (for streamed writers).

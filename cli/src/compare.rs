@@ -644,6 +644,8 @@ pub fn ensure_main_job_data(dir: &Path, frames: usize) -> Result<()> {
             radar_level: None,
             config: Some(config_path.clone()),
             only: vec![scene],
+            // The cache is stale (checked above): its scene folders are regenerated.
+            force: true,
         };
         eprintln!("main job: generating scene_{scene} ({frames} frames, labels: {labels}) under {}", dir.display());
         crate::cmd::simulate::run(args).map_err(|e| CompareError::Generate {

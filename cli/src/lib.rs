@@ -2,6 +2,10 @@
 //! comparison driver ([`compare`], with its pictures in [`plot`]) that both `radar-ogm compare`
 //! and `examples/compare.rs` call — the README's main job.
 
+// The commands return typed errors instead of panicking on input (issue 16).
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+
 pub mod cmd;
 pub mod compare;
+pub mod output;
 pub mod plot;

@@ -55,7 +55,7 @@ fn main() {
         Command::Estimate(a) => cmd::estimate::run(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", radar_ogm_cli::output::error_message(&e));
         std::process::exit(1);
     }
 }

@@ -384,11 +384,13 @@ impl SensorConfig {
 /// The geometries of the shipped sensor presets.
 impl PolarGeometry {
     /// The RaDelft geometry (R 500, D 128, A 240).
+    #[allow(clippy::expect_used, reason = "a constant preset, validated by the unit tests of this module")]
     pub fn radelft() -> Self {
         SensorConfig::radelft().geometry().expect("the shipped radelft sensor config is valid")
     }
 
     /// The compact synthetic geometry (R 128, D 32, A 64).
+    #[allow(clippy::expect_used, reason = "a constant preset, validated by the unit tests of this module")]
     pub fn compact() -> Self {
         SensorConfig::compact().geometry().expect("the shipped compact sensor config is valid")
     }

@@ -25,10 +25,16 @@ fn format_err(path: &Path, reason: impl Into<String>) -> Error {
 ///
 /// Errors (typed, naming the file): unreadable file; `.bin` size not a multiple of 16 bytes;
 /// `.npy` not float32 or not (N, 3)/(N, 4); a NaN or infinite coordinate (the point index is
-/// given).
+/// given); **a scan with no points** (an empty `.bin` or an (0, 4) `.npy`: a LiDAR sweep always
+/// has returns, so an empty file is a failed capture or copy, and segmenting it would give an
+/// empty mask that looks like a result).
 pub fn read_lidar_scan(path: &Path) -> Result<LidarScan> {
     let is_npy = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("npy"));
     let scan = if is_npy { read_npy_scan(path)? } else { read_kitti_bin(path)? };
+    if scan.points.is_empty() {
+        let what = if is_npy { "an .npy with 0 rows" } else { "an empty KITTI .bin (0 bytes)" };
+        return Err(format_err(path, format!("the scan holds no points ({what}); a LiDAR scan needs at least one")));
+    }
     let fields = if scan.has_intensity { 4 } else { 3 };
     if let Some(i) = scan.points.iter().position(|p| !p[..fields].iter().all(|v| v.is_finite())) {
         return Err(format_err(path, format!("point {i} has a non-finite field: {:?}", &scan.points[i][..fields])));

@@ -31,6 +31,7 @@ pub const MAX_BEV_CELLS: usize = 1 << 26;
 
 /// Extent and resolution of a BEV grid in the radar frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BevSpec {
     /// Rear edge, m (radar frame x).
     pub x_min: f64,

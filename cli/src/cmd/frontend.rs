@@ -9,6 +9,8 @@ use ndarray::Array2;
 use radar_ogm::{AdcFrame, RadarFrontend, RdaCube, SensorConfig};
 use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams, TiCalibration, TiCapture};
 
+use crate::output::Staging;
+
 /// Run the radar frontend: ADC frame(s) → range–Doppler–azimuth cube(s).
 ///
 /// Input frames are complex64 `.npy` (samples, loops, channels), channel = rx_count·tx_slot + rx,
@@ -181,7 +183,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.no_tdma {
         params.tdma_correction = false;
     }
-    let mut fe = CascadeFrontend::new(sensor, params)?;
+    let mut fe = CascadeFrontend::new(sensor, params).with_context(|| match &args.params {
+        Some(p) => format!("{}: invalid frontend parameters for sensor `{}`", p.display(), args.sensor),
+        None => format!("invalid frontend parameters for sensor `{}`", args.sensor),
+    })?;
     let mut cube = RdaCube::zeros(fe.geometry());
     let (r, d, _) = fe.geometry().cube_shape();
     let mut fold = Array2::<i16>::zeros((r, d));
@@ -209,18 +214,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if frames.is_empty() {
         bail!("{}: no .npy frames in the directory", adc_path.display());
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    // Every output is staged under a temporary name and renamed only when all frames have
+    // succeeded: a bad frame leaves no cube of this run behind (crate::output::Staging).
+    let mut staging = Staging::new();
+    staging.create_dir_all(&args.out)?;
     if let Some(p) = &args.doppler_fold {
-        std::fs::create_dir_all(p).with_context(|| format!("creating {}", p.display()))?;
+        staging.create_dir_all(p)?;
     }
     let bar = progress_bar(frames.len());
     for frame in &frames {
         let name = frame.file_name().map(PathBuf::from).unwrap_or_default();
         bar.set_message(name.display().to_string());
-        let fold_out = args.doppler_fold.as_ref().map(|d| d.join(&name));
-        process_one(&mut fe, &mut cube, &mut fold, frame, &args.out.join(&name), fold_out.as_deref())?;
+        let fold_out = args.doppler_fold.as_ref().map(|d| staging.stage(&d.join(&name)));
+        let out = staging.stage(&args.out.join(&name));
+        process_one(&mut fe, &mut cube, &mut fold, frame, &out, fold_out.as_deref())?;
         bar.inc(1);
     }
+    staging.commit()?;
     bar.finish_with_message("done");
     eprintln!("wrote {} cubes to {}", frames.len(), args.out.display());
     Ok(())

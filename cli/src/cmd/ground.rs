@@ -7,6 +7,8 @@ use anyhow::{bail, Context};
 use radar_ogm::labels::io::{read_lidar_scan, write_mask_npy};
 use radar_ogm_patchwork::{Patchwork, PatchworkMode, PatchworkParams};
 
+use crate::output::Staging;
+
 /// Patchwork++ ground segmentation of LiDAR scans → per-point ground masks.
 ///
 /// Each SCAN is a KITTI `.bin` (float32 x, y, z, intensity) or an `.npy` (N, 3) or (N, 4)
@@ -39,7 +41,7 @@ pub struct Args {
     pub repeat: usize,
 }
 
-fn output_paths(args: &Args) -> anyhow::Result<Vec<PathBuf>> {
+fn output_paths(args: &Args, staging: &mut Staging) -> anyhow::Result<Vec<PathBuf>> {
     let is_file = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"));
     if is_file {
         if args.inputs.len() != 1 {
@@ -51,7 +53,7 @@ fn output_paths(args: &Args) -> anyhow::Result<Vec<PathBuf>> {
         }
         return Ok(vec![args.out.clone()]);
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating output directory {}", args.out.display()))?;
+    staging.create_dir_all(&args.out)?;
     let mut names = std::collections::HashSet::new();
     args.inputs
         .iter()
@@ -82,13 +84,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--repeat must be ≥ 1, and > 1 only without --sequential (repeats would change the adaptive state)");
     }
     let mode = if args.sequential { PatchworkMode::Sequential } else { PatchworkMode::PerSweep };
-    let mut pw = Patchwork::new(params, mode)?;
-    let outputs = output_paths(&args)?;
+    let mut pw = Patchwork::new(params, mode).with_context(|| match &args.params {
+        Some(p) => format!("{}: invalid Patchwork++ parameters", p.display()),
+        None => "invalid Patchwork++ parameters".into(),
+    })?;
+    // Masks are staged under temporary names and renamed only when every scan has succeeded:
+    // a bad scan leaves no mask of this run behind (crate::output::Staging).
+    let mut staging = Staging::new();
+    let outputs = output_paths(&args, &mut staging)?;
     let mut mask = Vec::new();
     for (input, output) in args.inputs.iter().zip(&outputs) {
-        segment_one(&mut pw, input, output, &mut mask, args.timing, args.repeat)?;
+        // One .npy output is written atomically by the npy writer itself; a folder is staged.
+        let single_file = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+        let temp = if single_file { output.clone() } else { staging.stage(output) };
+        segment_one(&mut pw, input, &temp, &mut mask, args.timing, args.repeat)?;
     }
-    Ok(())
+    staging.commit()
 }
 
 fn segment_one(
@@ -108,7 +119,7 @@ fn segment_one(
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(f64::total_cmp);
-    let ms = times[times.len() / 2];
+    let ms = times.get(times.len() / 2).copied().unwrap_or(0.0);
     write_mask_npy(output, mask)?;
     if timing {
         println!("{}\t{} points\t{} ground\t{ms:.3} ms", input.display(), mask.len(), pw.report().ground);

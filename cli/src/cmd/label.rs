@@ -11,6 +11,8 @@ use radar_ogm::labels::{LabelParams, Labeler, PlaneSource};
 use radar_ogm::PolarGeometry;
 use radar_ogm_patchwork::{Patchwork, PatchworkMode};
 
+use crate::output::Staging;
+
 /// A [`Labeler`] with the Patchwork++ plugin as its ground segmenter: the `patchwork` section
 /// and `patchwork_mode` of the label parameters are mapped onto
 /// [`radar_ogm_patchwork::PatchworkParams`] (errors name the offending field).
@@ -32,7 +34,10 @@ pub enum ExtrinsicChoice {
 ///
 /// Reads a DESIGN.md §4 scene folder with its LiDAR sweeps (`lidar/NNNNNN.npy`), labels every
 /// frame and writes `first_return.npy` ((T, A) int16, R = no-hit) and `valid_mask.npy`
-/// ((R, A) uint8) into the folder.
+/// ((R, A) uint8) into the scene folder — **replacing the scene's labels in place** — or into
+/// `--out DIR`. Nothing is written until every frame is labelled, and every file is written
+/// under a temporary name and renamed when complete, so a bad sweep leaves the earlier labels
+/// (and intermediate products) as they were.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The scene folder.
@@ -58,6 +63,11 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Write the labels (and `labels_intermediate/`) into this folder (created) instead of the
+    /// scene folder. Default: the scene folder, replacing its `first_return.npy` and
+    /// `valid_mask.npy`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Run the command.
@@ -95,9 +105,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         labeler.set_radar_from_lidar(t);
     }
     let frames = reader.len();
-    let inter = args.scene.join("labels_intermediate");
+    let out_dir = args.out.clone().unwrap_or_else(|| args.scene.clone());
+    // Every output is staged and renamed only when all frames are labelled (output::Staging).
+    let mut staging = Staging::new();
+    staging.create_dir_all(&out_dir)?;
+    let inter = out_dir.join("labels_intermediate");
     if args.write_intermediate {
-        std::fs::create_dir_all(inter.join("ground")).with_context(|| format!("creating {}", inter.display()))?;
+        staging.create_dir_all(&inter.join("ground"))?;
     }
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(frames as u64) };
     bar.set_style(
@@ -119,23 +133,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             PlaneSource::Constant { .. } => fallback_const += 1,
         }
         if args.write_intermediate {
-            write_mask_npy(&inter.join("ground").join(format!("{t:06}.npy")), &labeler.products().ground_mask)?;
+            let dest = inter.join("ground").join(format!("{t:06}.npy"));
+            write_mask_npy(&staging.stage(&dest), &labeler.products().ground_mask)
+                .with_context(|| format!("writing {}", dest.display()))?;
             planes.push(serde_json::json!({"frame": t, "plane": label.plane}));
         }
         first_returns.push(label.first_return);
         bar.inc(1);
     }
     bar.finish_and_clear();
-    write_labels(&args.scene, &first_returns, &labeler.valid_mask())?;
     if args.write_intermediate {
         let path = inter.join("planes.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&planes)?)
+        std::fs::write(staging.stage(&path), serde_json::to_string_pretty(&planes)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    write_labels(&out_dir, &first_returns, &labeler.valid_mask())?;
+    staging.commit()?;
     let hits: usize = first_returns.iter().map(|f| (0..f.azimuth_bins()).filter(|&a| !f.is_no_hit(a)).count()).sum();
     println!(
         "{}: {frames} frames labelled, {:.1} % of columns hit, ground plane reused from an earlier frame {fallback_prev}×, constant fallback {fallback_const}×",
-        args.scene.display(),
+        out_dir.display(),
         if frames == 0 { 0.0 } else { 100.0 * hits as f64 / (frames * labeler.geometry().azimuth_bins()) as f64 }
     );
     Ok(())

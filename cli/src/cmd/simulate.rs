@@ -81,6 +81,37 @@ pub struct Args {
     /// `scene_6` as a full run.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<usize>,
+    /// Overwrite scene folders left by an earlier run: each `scene_N` this run writes is removed
+    /// first. Without it, an existing non-empty `scene_N` is refused (its stale files — another
+    /// frame count's labels, sweeps beyond the new last frame — would be mixed with the new ones).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Refuse (or, with `force`, remove) the scene folders of an earlier run that this run would
+/// write into; checked for every scene before anything is written.
+fn prepare_scene_dirs(out: &std::path::Path, scenes: &[usize], force: bool) -> anyhow::Result<()> {
+    let existing: Vec<PathBuf> = scenes
+        .iter()
+        .map(|n| out.join(format!("scene_{n}")))
+        .filter(|d| d.exists() && (d.is_file() || std::fs::read_dir(d).map(|mut e| e.next().is_some()).unwrap_or(true)))
+        .collect();
+    if existing.is_empty() {
+        return Ok(());
+    }
+    if !force {
+        let names: Vec<String> = existing.iter().map(|d| d.display().to_string()).collect();
+        anyhow::bail!(
+            "{} already hold(s) an earlier run ({}); pass --force to replace them, or choose another --out",
+            out.display(),
+            names.join(", ")
+        );
+    }
+    for dir in existing {
+        let removed = if dir.is_dir() { std::fs::remove_dir_all(&dir) } else { std::fs::remove_file(&dir) };
+        removed.with_context(|| format!("--force: removing the earlier run's {}", dir.display()))?;
+    }
+    Ok(())
 }
 
 /// Run the command.
@@ -104,7 +135,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let sensor = SensorConfig::by_name(&args.geometry)?;
     let n_scenes = if args.only.is_empty() { args.scenes } else { args.only.len() };
-    let bar = ProgressBar::new((n_scenes * args.frames) as u64);
+    let bar = ProgressBar::new((n_scenes as u64).saturating_mul(args.frames as u64));
     bar.set_style(
         ProgressStyle::with_template("{msg:24} [{bar:40}] {pos}/{len} frames, {elapsed} elapsed, eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -114,6 +145,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let scenes: Vec<usize> =
         if args.only.is_empty() { (1..=args.scenes).collect() } else { args.only.clone() };
+    prepare_scene_dirs(&args.out, &scenes, args.force)?;
     for &n in &scenes {
         let preset = Preset::from_scene_number(n)?;
         bar.set_message(format!("scene_{n} {}", preset.name()));

@@ -27,6 +27,9 @@
 //!
 //! Errors: [`BaselinesError`], wrapping the core's.
 #![deny(missing_docs)]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
+// targeted `allow` with the reason it cannot fail. Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod column_prior;
 pub mod error;

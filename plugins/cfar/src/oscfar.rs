@@ -120,16 +120,39 @@ fn check_axis(what: &str, axis: &str, n: usize, pad: usize, edge: EdgeMode) -> R
     Ok(())
 }
 
+/// The typed error for a value that is not finite (NaN, ±∞) or negative.
+fn bad_value(what: String, location: String, value: f32, requirement: &str) -> CfarIsmError {
+    let value = value as f64;
+    if value.is_finite() {
+        radar_ogm::Error::InvalidValue { what, location, value, requirement: requirement.into() }.into()
+    } else {
+        radar_ogm::Error::NonFinite { what, location, value }.into()
+    }
+}
+
 fn check_power(what: &str, values: ArrayView2<'_, f32>) -> Result<(), CfarIsmError> {
     if let Some(((r, a), v)) = values.indexed_iter().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
-        return Err(radar_ogm::Error::NonFinite {
-            what: format!("{what} (power must be finite and ≥ 0)"),
-            location: format!("(row {r}, column {a})"),
-            value: *v as f64,
-        }
-        .into());
+        return Err(bad_value(format!("{what} power"), format!("(row {r}, column {a})"), *v, "power must be ≥ 0"));
     }
     Ok(())
+}
+
+/// Every magnitude of an (R, D, A) cube is finite and ≥ 0; the error names the cube index, so a
+/// bad cell is reported where it is, not at the Doppler-integrated map's (range, azimuth).
+fn check_cube(cube: ArrayView3<'_, f32>) -> Result<(), CfarIsmError> {
+    // Fast path without an index: the check costs one pass over the cube.
+    if cube.iter().all(|v| v.is_finite() && *v >= 0.0) {
+        return Ok(());
+    }
+    match cube.indexed_iter().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+        Some(((r, d, a), v)) => Err(bad_value(
+            "OS-CFAR input cube magnitude".into(),
+            format!("(range {r}, doppler {d}, azimuth {a})"),
+            *v,
+            "a linear magnitude must be ≥ 0",
+        )),
+        None => Ok(()),
+    }
 }
 
 /// CUTs decided together by the blocked 2-D kernel (one 256-bit vector of f32).
@@ -413,12 +436,7 @@ impl OsCfar1d {
             return Err(radar_ogm::Error::shape("1-D OS-CFAR output mask", profile.len(), out.len()).into());
         }
         if let Some(i) = profile.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(radar_ogm::Error::NonFinite {
-                what: "1-D OS-CFAR profile (power must be finite and ≥ 0)".into(),
-                location: format!("bin {i}"),
-                value: profile[i] as f64,
-            }
-            .into());
+            return Err(bad_value("1-D OS-CFAR profile power".into(), format!("bin {i}"), profile[i], "power must be ≥ 0"));
         }
         out.fill(false);
         self.detect_by(profile.len(), |j| profile[j], |j| out[j] = true)
@@ -544,6 +562,7 @@ impl TwoStageDetector {
     fn first_stage(&mut self, cube: ArrayView3<'_, f32>) -> Result<(), CfarIsmError> {
         let (r, d, a) = cube.dim();
         self.doppler.check_len(d)?;
+        check_cube(cube)?;
         doppler_integrate_into(cube, self.integration, &mut self.power)?;
         if self.candidates.dim() != (r, a) {
             self.candidates = Array2::from_elem((r, a), false);

@@ -84,15 +84,22 @@ pub fn read_adc_npy(path: &Path, sensor: &SensorConfig) -> Result<AdcFrame, Fron
 /// Read a raw headerless little-endian f32 I/Q ADC frame (layout in the module docs).
 pub fn read_adc_raw(path: &Path, sensor: &SensorConfig) -> Result<AdcFrame, FrontendError> {
     let (n, l, v) = expected_shape(sensor);
-    let bytes = std::fs::read(path).map_err(io_err(path))?;
     let expected_bytes = (n * l * v * 8) as u64;
+    let wrong_length = |found_bytes: u64| FrontendError::WrongLength {
+        path: path.to_path_buf(),
+        what: format!("raw f32 I/Q frame of {n} samples × {l} loops × {v} channels for sensor `{}`", sensor.name),
+        expected_bytes,
+        found_bytes,
+    };
+    // The length is checked before the file is read: a wrong (possibly huge) file is refused
+    // without loading it.
+    let found = std::fs::metadata(path).map_err(io_err(path))?.len();
+    if found != expected_bytes {
+        return Err(wrong_length(found));
+    }
+    let bytes = std::fs::read(path).map_err(io_err(path))?;
     if bytes.len() as u64 != expected_bytes {
-        return Err(FrontendError::WrongLength {
-            path: path.to_path_buf(),
-            what: format!("raw f32 I/Q frame of {n} samples × {l} loops × {v} channels for sensor `{}`", sensor.name),
-            expected_bytes,
-            found_bytes: bytes.len() as u64,
-        });
+        return Err(wrong_length(bytes.len() as u64));
     }
     let values: Vec<Complex32> = bytes
         .chunks_exact(8)

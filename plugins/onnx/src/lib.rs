@@ -19,6 +19,9 @@
 //! Errors: [`OnnxError`]; a missing runtime is [`OnnxError::RuntimeUnavailable`], naming
 //! `./scripts/setup-python.sh`. No call into `ort` can panic through this crate.
 #![deny(missing_docs)]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
+// targeted `allow` with the reason it cannot fail. Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
 
 mod common;
 pub mod error;

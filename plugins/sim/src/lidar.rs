@@ -58,6 +58,7 @@ pub struct PointTruth {
 
 /// Vertical angles and horizontal offsets of the beams.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BeamModel {
     /// Elevation per beam, degrees, descending.
     pub elevations_deg: Vec<f64>,

@@ -217,6 +217,7 @@ impl Reflector {
 
 /// Radar and LiDAR properties of a surface or volume.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Material {
     /// Diffuse backscatter coefficient σ0, dB (m²/m²).
     pub sigma0_db: f64,
@@ -239,6 +240,7 @@ pub struct Material {
 /// One solid part of an object, in the object frame (x forward, y left, z up from the ground
 /// under the object's origin).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Part {
     /// Shape in the object frame.
     pub shape: Shape,

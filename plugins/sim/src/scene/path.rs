@@ -18,6 +18,7 @@ pub enum Segment {
 
 /// A sampled planar path with cumulative arc length.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Path {
     points: Vec<[f64; 2]>,
     headings: Vec<f64>,

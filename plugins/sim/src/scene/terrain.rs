@@ -16,6 +16,7 @@ use super::shape::Ray;
 /// with direction `along` (unit), falling to 0 at ±`half_width_m` across the line, limited to
 /// ±`half_length_m` along it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Hump {
     /// A point on the crest line, m.
     pub point: [f64; 2],
@@ -49,6 +50,7 @@ impl Hump {
 
 /// The height field.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Terrain {
     /// Height at the origin, m.
     pub base_m: f64,

@@ -1,0 +1,40 @@
+//! Fuzz target: arbitrary bytes as an ADC frame file (raw f32 I/Q and complex64 `.npy`) for the
+//! compact sensor, then through the frontend.
+//!
+//! Invariants: a file is accepted only with exactly the sensor's (samples, loops, channels)
+//! and finite samples; the frontend turns an accepted frame into a cube of the sensor's
+//! geometry whose magnitudes are finite and ≥ 0; every error names the file.
+#![no_main]
+
+#[path = "common.rs"]
+mod common;
+
+use std::sync::Mutex;
+
+use libfuzzer_sys::fuzz_target;
+use radar_ogm::{RadarFrontend, RdaCube, SensorConfig};
+use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams};
+
+static FRONTEND: Mutex<Option<(CascadeFrontend, RdaCube)>> = Mutex::new(None);
+
+fuzz_target!(|data: &[u8]| {
+    let sensor = SensorConfig::compact();
+    let mut guard = FRONTEND.lock().unwrap_or_else(|p| p.into_inner());
+    let (fe, cube) = guard.get_or_insert_with(|| {
+        let fe = CascadeFrontend::new(sensor.clone(), FrontendParams::default()).expect("compact frontend");
+        let cube = RdaCube::zeros(fe.geometry());
+        (fe, cube)
+    });
+    for name in ["adc.bin", "adc.npy"] {
+        let path = common::file(name, data);
+        match io::read_adc(&path, &sensor) {
+            Ok(adc) => {
+                assert_eq!(adc.data.dim(), (sensor.samples_per_chirp, sensor.chirp_loops, sensor.virtual_channels()));
+                assert!(adc.data.iter().all(|x| x.re.is_finite() && x.im.is_finite()));
+                fe.process(&adc, cube).expect("the frontend accepts a checked frame");
+                assert!(cube.as_slice().iter().all(|v| v.is_finite() && *v >= 0.0), "non-finite or negative magnitude");
+            }
+            Err(e) => common::assert_names(&e.to_string(), &path),
+        }
+    }
+});

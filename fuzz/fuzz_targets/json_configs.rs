@@ -1,0 +1,32 @@
+//! Fuzz target: arbitrary text as every JSON configuration the project reads.
+//!
+//! Invariants: parsing never panics; what parses and validates serialises and parses back to an
+//! equal value (no silently dropped field: unknown fields are refused); validation never panics
+//! on any parsed value (sizes, windows and iteration counts are bounded, checked arithmetic).
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use serde::{de::DeserializeOwned, Serialize};
+
+fn round_trip<T: DeserializeOwned + Serialize + PartialEq + std::fmt::Debug>(text: &str, valid: impl Fn(&T) -> bool) {
+    if let Ok(v) = serde_json::from_str::<T>(text) {
+        if valid(&v) {
+            let json = serde_json::to_string(&v).expect("serialise");
+            let back: T = serde_json::from_str(&json).expect("a serialised config parses back");
+            assert_eq!(back, v);
+        }
+    }
+}
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    round_trip::<radar_ogm::SensorConfig>(text, |s| s.validate().is_ok() && s.geometry().is_ok());
+    round_trip::<radar_ogm::dataset::SceneMeta>(text, |_| true);
+    round_trip::<radar_ogm::labels::LabelParams>(text, |p| p.validate().is_ok());
+    round_trip::<radar_ogm::EstimatorConfig>(text, |_| true);
+    round_trip::<radar_ogm::pipeline::PipelineOptions>(text, |_| true);
+    round_trip::<radar_ogm_cfar::CfarIsmParams>(text, |p| p.validate().is_ok());
+    round_trip::<radar_ogm_patchwork::PatchworkParams>(text, |p| p.validate().is_ok());
+    let sensor = radar_ogm::SensorConfig::compact();
+    round_trip::<radar_ogm_frontend::FrontendParams>(text, |p| p.validate(&sensor).is_ok());
+});
