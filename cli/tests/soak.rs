@@ -1,7 +1,8 @@
 //! Soak (issue 16): one process, many frames, memory flat, outputs finite, bad frames rejected
 //! and counted, the next good frame processed normally.
 //!
-//! * `estimator_soak`: `cfar-ism` (default parameters) on [`ESTIMATOR_FRAMES`] compact frames.
+//! * `estimator_soak`: `cfar-ism` (default parameters) on 10 000 compact frames (optimised
+//!   build; see [`soak_frames`] for a debug build and `RADAR_OGM_SOAK_FRAMES`).
 //!   Simulating 10 000 frames in a debug test would take most of an hour, so [`BASE_FRAMES`]
 //!   simulated frames (the simulator's `compact` world, seed 16) are made once and cycled, each
 //!   use with fresh multiplicative noise (±10 %, seeded) and its own timestamp and pose (the
@@ -9,7 +10,7 @@
 //!   [`NAN_EVERY`]-th frame gets a NaN: it must be refused with a typed error, and the next frame
 //!   must give exactly what a fresh estimator gives on it (no state left from the bad frame).
 //! * `frame_path_soak`: the frame path with the frontend in the loop
-//!   (`Pipeline` + `CascadeFrontend` + `cfar-ism`) on [`FRAME_PATH_FRAMES`] cycled ADC frames
+//!   (`Pipeline` + `CascadeFrontend` + `cfar-ism`) on 1 000 cycled ADC frames
 //!   (the frontend is the slow stage in a debug build); every [`NAN_EVERY`]-th ADC frame holds a
 //!   NaN sample and must be skipped as `frontend-failed`, every other frame processed.
 //!
@@ -29,10 +30,21 @@ use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 use radar_ogm_sim::{RadarLevel, SimConfig, SimSource};
 
 const BASE_FRAMES: usize = 6;
-const ESTIMATOR_FRAMES: usize = 10_000;
-const FRAME_PATH_FRAMES: usize = 1_000;
-const NAN_EVERY: usize = 97;
-const WARM_UP: usize = 200;
+const NAN_EVERY: usize = 37;
+const WARM_UP: usize = 100;
+
+/// Frames of a soak: `RADAR_OGM_SOAK_FRAMES` (estimator soak; the frame path gets a tenth), else
+/// the issue's 10 000 (1 000 with the frontend) in an optimised build and 500 (200) in a debug
+/// build, where `cfar-ism` takes ~35 ms a frame on a loaded 2-core machine (10 000 would take
+/// six minutes of the CI's time).
+fn soak_frames(frontend: bool) -> usize {
+    let estimator = std::env::var("RADAR_OGM_SOAK_FRAMES")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .unwrap_or(if cfg!(debug_assertions) { 500 } else { 10_000 });
+    let n = if frontend { (estimator / 10).max(if cfg!(debug_assertions) { 200 } else { 1_000 }) } else { estimator };
+    n.max(2 * WARM_UP)
+}
 const RSS_GROWTH_LIMIT_KIB: u64 = 8 * 1024;
 const FRAME_INTERVAL_S: f64 = 0.1;
 const SPEED_M_S: f64 = 5.0;
@@ -95,6 +107,7 @@ fn estimator_soak() {
         source.render_frame(k, Some(&mut cube), None).unwrap();
         base.push(cube);
     }
+    let estimator_frames = soak_frames(false);
     let mut est = CfarIsm::new(CfarIsmParams::default(), &geometry).unwrap();
     let mut fresh = CfarIsm::new(CfarIsmParams::default(), &geometry).unwrap();
     let mut cube = RdaCube::zeros(&geometry);
@@ -105,7 +118,7 @@ fn estimator_soak() {
     let mut after_bad = false;
     let (mut rss_start, start) = (0, Instant::now());
     let mut warm_time = start;
-    for k in 0..ESTIMATOR_FRAMES {
+    for k in 0..estimator_frames {
         if k == WARM_UP {
             rss_start = rss_kib();
             warm_time = Instant::now();
@@ -149,14 +162,14 @@ fn estimator_soak() {
     let rss_end = rss_kib();
     let elapsed = warm_time.elapsed().as_secs_f64();
     println!(
-        "estimator soak (cfar-ism, compact, {BASE_FRAMES} simulated frames cycled with ±10 % noise): {ESTIMATOR_FRAMES} \
+        "estimator soak (cfar-ism, compact, {BASE_FRAMES} simulated frames cycled with ±10 % noise): {estimator_frames} \
          frames, {processed} processed, {rejected} NaN frames rejected, {recovered} recoveries checked; RSS {rss_start} KiB \
          after {WARM_UP} frames → {rss_end} KiB at the end ({:+} KiB); {:.2} ms/frame",
         rss_end as i64 - rss_start as i64,
-        elapsed * 1e3 / (ESTIMATOR_FRAMES - WARM_UP) as f64
+        elapsed * 1e3 / (estimator_frames - WARM_UP) as f64
     );
-    assert_eq!(rejected, ESTIMATOR_FRAMES / NAN_EVERY);
-    assert_eq!(processed + rejected, ESTIMATOR_FRAMES);
+    assert_eq!(rejected, estimator_frames / NAN_EVERY);
+    assert_eq!(processed + rejected, estimator_frames);
     assert_eq!(recovered, rejected, "every rejected frame is followed by a checked good one");
     assert!(
         rss_end <= rss_start + RSS_GROWTH_LIMIT_KIB,
@@ -229,21 +242,22 @@ fn frame_path_soak() {
             adc
         })
         .collect();
-    let times: Vec<f64> = (0..FRAME_PATH_FRAMES).map(|k| FRAME_INTERVAL_S * k as f64).collect();
-    let poses: Vec<Isometry3<f64>> = (0..FRAME_PATH_FRAMES).map(pose_at).collect();
+    let frame_path_frames = soak_frames(true);
+    let times: Vec<f64> = (0..frame_path_frames).map(|k| FRAME_INTERVAL_S * k as f64).collect();
+    let poses: Vec<Isometry3<f64>> = (0..frame_path_frames).map(pose_at).collect();
     let odometry = OdometryTrack::new(times, poses).unwrap();
     let mut source = CycledAdc {
         sensor: sensor.clone(),
         geometry: geometry.clone(),
         base,
         odometry,
-        frames: FRAME_PATH_FRAMES,
+        frames: frame_path_frames,
         next: 0,
         noise: Noise(0xadc0_0016),
     };
     let (r, a) = geometry.grid_shape();
     let mut labels =
-        SceneLabels::new(vec![FirstReturn::all_no_hit(a, r); FRAME_PATH_FRAMES], ValidMask::from_geometry(&geometry));
+        SceneLabels::new(vec![FirstReturn::all_no_hit(a, r); frame_path_frames], ValidMask::from_geometry(&geometry));
     let mut frontend = CascadeFrontend::new(sensor, FrontendParams::default()).unwrap();
     let mut est = CfarIsm::new(CfarIsmParams::default(), &geometry).unwrap();
     let (mut rss_start, mut processed, mut after_skip_ok, mut pending_skip) = (0u64, 0usize, 0usize, false);
@@ -276,15 +290,15 @@ fn frame_path_soak() {
     let failed = skips.get(&SkipKind::FrontendFailed).copied().unwrap_or(0);
     println!(
         "frame-path soak (CascadeFrontend + cfar-ism, compact ADC, {BASE_FRAMES} simulated frames cycled with noise): \
-         {FRAME_PATH_FRAMES} frames, {processed} processed, {failed} NaN frames skipped as frontend-failed, \
+         {frame_path_frames} frames, {processed} processed, {failed} NaN frames skipped as frontend-failed, \
          {after_skip_ok} next-frame recoveries; RSS {rss_start} KiB after {WARM_UP} frames → {rss_end} KiB ({:+} KiB); \
          {:.2} ms/frame",
         rss_end as i64 - rss_start as i64,
-        start.elapsed().as_secs_f64() * 1e3 / FRAME_PATH_FRAMES as f64
+        start.elapsed().as_secs_f64() * 1e3 / frame_path_frames as f64
     );
-    assert_eq!(failed, FRAME_PATH_FRAMES / NAN_EVERY);
+    assert_eq!(failed, frame_path_frames / NAN_EVERY);
     assert_eq!(skips.values().sum::<usize>(), failed, "no other skip: {skips:?}");
-    assert_eq!(processed + failed, FRAME_PATH_FRAMES);
+    assert_eq!(processed + failed, frame_path_frames);
     assert_eq!(after_skip_ok, failed);
     assert!(
         rss_end <= rss_start + RSS_GROWTH_LIMIT_KIB,
