@@ -9,3 +9,4 @@ pub mod cmd;
 pub mod compare;
 pub mod output;
 pub mod plot;
+pub mod scene;

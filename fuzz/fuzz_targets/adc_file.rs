@@ -13,7 +13,8 @@ use std::sync::Mutex;
 
 use libfuzzer_sys::fuzz_target;
 use radar_ogm::{RadarFrontend, RdaCube, SensorConfig};
-use radar_ogm_frontend::{io, CascadeFrontend, FrontendParams};
+use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
+use radar_ogm_radelft::adc_file;
 
 static FRONTEND: Mutex<Option<(CascadeFrontend, RdaCube)>> = Mutex::new(None);
 
@@ -27,7 +28,7 @@ fuzz_target!(|data: &[u8]| {
     });
     for name in ["adc.bin", "adc.npy"] {
         let path = common::file(name, data);
-        match io::read_adc(&path, &sensor) {
+        match adc_file::read_adc(&path, &sensor) {
             Ok(adc) => {
                 assert_eq!(adc.data.dim(), (sensor.samples_per_chirp, sensor.chirp_loops, sensor.virtual_channels()));
                 assert!(adc.data.iter().all(|x| x.re.is_finite() && x.im.is_finite()));
