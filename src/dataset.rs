@@ -374,6 +374,7 @@ fn check_lidar_frames(dir: &Path, frames: usize) -> Result<()> {
         }
     }
     Ok(())
+}
 
 /// File name of the cube index.
 pub const CUBE_INDEX_FILE: &str = "cube_index.json";
