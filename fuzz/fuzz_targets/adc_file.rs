@@ -9,19 +9,20 @@
 #[path = "common.rs"]
 mod common;
 
-use std::sync::Mutex;
+use std::cell::RefCell;
 
 use libfuzzer_sys::fuzz_target;
 use radar_ogm::{RadarFrontend, RdaCube, SensorConfig};
 use radar_ogm_frontend::{CascadeFrontend, FrontendParams};
 use radar_ogm_radelft::adc_file;
 
-static FRONTEND: Mutex<Option<(CascadeFrontend, RdaCube)>> = Mutex::new(None);
+thread_local! {
+    static FRONTEND: RefCell<Option<(CascadeFrontend, RdaCube)>> = const { RefCell::new(None) };
+}
 
-fuzz_target!(|data: &[u8]| {
+fuzz_target!(|data: &[u8]| FRONTEND.with_borrow_mut(|slot| {
     let sensor = SensorConfig::compact();
-    let mut guard = FRONTEND.lock().unwrap_or_else(|p| p.into_inner());
-    let (fe, cube) = guard.get_or_insert_with(|| {
+    let (fe, cube) = slot.get_or_insert_with(|| {
         let fe = CascadeFrontend::new(sensor.clone(), FrontendParams::default()).expect("compact frontend");
         let cube = RdaCube::zeros(fe.geometry());
         (fe, cube)
@@ -38,4 +39,4 @@ fuzz_target!(|data: &[u8]| {
             Err(e) => common::assert_names(&e.to_string(), &path),
         }
     }
-});
+}));

@@ -1,6 +1,8 @@
 //! Shared by the targets (included with `#[path]`): a per-process scratch folder, and the check
 //! that an error names its file.
 
+#![allow(dead_code)]
+
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 

@@ -6,7 +6,7 @@
 //! then unknown; a no-hit column all free); a cloud with a NaN is refused naming the point.
 #![no_main]
 
-use std::sync::Mutex;
+use std::cell::RefCell;
 
 use libfuzzer_sys::fuzz_target;
 use radar_ogm::labels::{LabelParams, Labeler};
@@ -14,11 +14,12 @@ use radar_ogm::render::render_hard;
 use radar_ogm::{CellState, PointCloud, PolarGeometry};
 use radar_ogm_patchwork::Patchwork;
 
-static LABELER: Mutex<Option<Labeler>> = Mutex::new(None);
+thread_local! {
+    static LABELER: RefCell<Option<Labeler>> = const { RefCell::new(None) };
+}
 
-fuzz_target!(|data: &[u8]| {
-    let mut guard = LABELER.lock().unwrap_or_else(|p| p.into_inner());
-    let labeler = guard.get_or_insert_with(|| {
+fuzz_target!(|data: &[u8]| LABELER.with_borrow_mut(|slot| {
+    let labeler = slot.get_or_insert_with(|| {
         let params = LabelParams::default();
         let segmenter = Patchwork::from_label_params(&params).expect("patchwork");
         Labeler::new(params, PolarGeometry::compact(), Box::new(segmenter)).expect("labeler")
@@ -27,7 +28,7 @@ fuzz_target!(|data: &[u8]| {
     let points: Vec<[f32; 4]> = data
         .chunks_exact(4)
         .map(|c| {
-            let coord = |b: u8, scale: f32| if b == 0xFF { nan = true; f32::NAN } else { (b as f32 - 128.0) * scale };
+            let mut coord = |b: u8, scale: f32| if b == 0xFF { nan = true; f32::NAN } else { (b as f32 - 128.0) * scale };
             [coord(c[0], 0.4), coord(c[1], 0.4), coord(c[2], 0.03), c[3] as f32 / 255.0]
         })
         .collect();
@@ -58,4 +59,4 @@ fuzz_target!(|data: &[u8]| {
         }
         Err(e) => assert!(nan, "a finite cloud failed to label: {e}"),
     }
-});
+}));

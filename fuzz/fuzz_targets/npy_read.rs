@@ -10,7 +10,7 @@
 mod common;
 
 use libfuzzer_sys::fuzz_target;
-use ndarray::{ArrayD, Ix1, Ix2, Ix3};
+use ndarray::{Ix1, Ix2, Ix3};
 use num_complex::Complex32;
 use radar_ogm::npy;
 
@@ -32,7 +32,9 @@ fuzz_target!(|data: &[u8]| {
                     let back = common::scratch().join("back.npy");
                     npy::write(&back, &a).expect("write back");
                     let again = npy::read::<$t, $d>(&back).expect("read back");
-                    assert!(a.iter().zip(again.iter()).all(|(x, y)| x == y || (x != x && y != y)));
+                    #[allow(clippy::eq_op, reason = "x != x is the NaN test for every element type")]
+                    let same = a.iter().zip(again.iter()).all(|(x, y)| x == y || (x != x && y != y));
+                    assert!(same, "the array changed in a write/read round trip");
                 }
                 Err(e) => common::assert_names(&e.to_string(), &path),
             }
@@ -45,5 +47,4 @@ fuzz_target!(|data: &[u8]| {
     check!(u8, Ix2);
     check!(bool, Ix1);
     check!(Complex32, Ix3);
-    let _: Option<ArrayD<f32>> = None;
 });
