@@ -1,9 +1,9 @@
 //! Soak (issue 16): one process, many frames, memory flat, outputs finite, bad frames rejected
 //! and counted, the next good frame processed normally.
 //!
-//! * `estimator_soak`: `cfar-ism` (default parameters) on 10 000 compact frames (optimised
-//!   build; see [`soak_frames`] for a debug build and `RADAR_OGM_SOAK_FRAMES`).
-//!   Simulating 10 000 frames in a debug test would take most of an hour, so [`BASE_FRAMES`]
+//! * `estimator_soak`: `cfar-ism` (default parameters) on 10 000 compact frames
+//!   (`RADAR_OGM_SOAK_FRAMES` changes it, [`soak_frames`]).
+//!   Simulating 10 000 frames in a test would take most of an hour, so [`BASE_FRAMES`]
 //!   simulated frames (the simulator's `compact` world, seed 16) are made once and cycled, each
 //!   use with fresh multiplicative noise (±10 %, seeded) and its own timestamp and pose (the
 //!   vehicle drives on at 5 m/s, so the multi-frame history keeps warping). Every
@@ -11,7 +11,7 @@
 //!   must give exactly what a fresh estimator gives on it (no state left from the bad frame).
 //! * `frame_path_soak`: the frame path with the frontend in the loop
 //!   (`Pipeline` + `CascadeFrontend` + `cfar-ism`) on 1 000 cycled ADC frames
-//!   (the frontend is the slow stage in a debug build); every [`NAN_EVERY`]-th ADC frame holds a
+//!   (the frontend is the slow stage); every [`NAN_EVERY`]-th ADC frame holds a
 //!   NaN sample and must be skipped as `frontend-failed`, every other frame processed.
 //!
 //! RSS is read from `/proc/self/status` after a warm-up and at the end; the end may exceed the
@@ -33,16 +33,16 @@ const BASE_FRAMES: usize = 6;
 const NAN_EVERY: usize = 37;
 const WARM_UP: usize = 100;
 
-/// Frames of a soak: `RADAR_OGM_SOAK_FRAMES` (estimator soak; the frame path gets a tenth), else
-/// the issue's 10 000 (1 000 with the frontend) in an optimised build and 500 (200) in a debug
-/// build, where `cfar-ism` takes ~35 ms a frame on a loaded 2-core machine (10 000 would take
-/// six minutes of the CI's time).
+/// Frames of a soak: `RADAR_OGM_SOAK_FRAMES` (estimator soak; the frame path gets a tenth, at
+/// least 200), else the issue's 10 000 (1 000 with the frontend). In the workspace's test profile
+/// (opt-level 1, dependencies 3) `cfar-ism` takes ~13 ms a frame and the frame path ~36 ms on a
+/// loaded 2-core machine: about three minutes for both.
 fn soak_frames(frontend: bool) -> usize {
     let estimator = std::env::var("RADAR_OGM_SOAK_FRAMES")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
-        .unwrap_or(if cfg!(debug_assertions) { 500 } else { 10_000 });
-    let n = if frontend { (estimator / 10).max(if cfg!(debug_assertions) { 200 } else { 1_000 }) } else { estimator };
+        .unwrap_or(10_000);
+    let n = if frontend { (estimator / 10).max(200) } else { estimator };
     n.max(2 * WARM_UP)
 }
 const RSS_GROWTH_LIMIT_KIB: u64 = 8 * 1024;
