@@ -369,7 +369,9 @@ fn check_lidar_frames(dir: &Path, frames: usize) -> Result<()> {
         if let Some(index) = index.filter(|&i| i >= frames) {
             return Err(npy_err(
                 &path,
-                format!("a LiDAR sweep for frame {index}, but the scene has {frames} radar frame(s) (scene.json frames)"),
+                format!(
+                    "a LiDAR sweep for frame {index}, but the scene has {frames} radar frame(s) (scene.json frames)"
+                ),
             ));
         }
     }
@@ -549,7 +551,10 @@ impl SceneReader {
                 return Err(npy_err(&lt_path, format!("{} sweep times for {} frames", times.len(), meta.frames)));
             }
             if let Some(i) = times.iter().position(|t| t.is_infinite()) {
-                return Err(npy_err(&lt_path, format!("frame {i}: sweep time {} (finite, or NaN for no sweep)", times[i])));
+                return Err(npy_err(
+                    &lt_path,
+                    format!("frame {i}: sweep time {} (finite, or NaN for no sweep)", times[i]),
+                ));
             }
             Some(times)
         } else {

@@ -57,8 +57,8 @@
 #![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod accumulate;
-pub mod atomic;
 pub mod adc;
+pub mod atomic;
 pub mod check;
 pub mod convert;
 pub mod cube;

@@ -157,11 +157,8 @@ fn npy_class_files(c: &NpyClasses<'_>) -> Vec<(&'static str, Vec<u8>, Vec<&'stat
             [
                 b"\x93NUMPY\x01\x00".as_slice(),
                 &{
-                    let dict = format!(
-                        "{{'descr': '<U8', 'fortran_order': False, 'shape': ({},), }}{}\n",
-                        n,
-                        " ".repeat(40)
-                    );
+                    let dict =
+                        format!("{{'descr': '<U8', 'fortran_order': False, 'shape': ({},), }}{}\n", n, " ".repeat(40));
                     let mut h = (dict.len() as u16).to_le_bytes().to_vec();
                     h.extend_from_slice(dict.as_bytes());
                     h
@@ -191,7 +188,9 @@ fn npy_class_files(c: &NpyClasses<'_>) -> Vec<(&'static str, Vec<u8>, Vec<&'stat
 }
 
 /// Valid files in the two other layouts numpy writes: Fortran order and big endian (read).
-fn npy_layouts<T: npy::NpyElement, D: ndarray::Dimension>(array: &ndarray::Array<T, D>) -> Vec<(&'static str, Vec<u8>)> {
+fn npy_layouts<T: npy::NpyElement, D: ndarray::Dimension>(
+    array: &ndarray::Array<T, D>,
+) -> Vec<(&'static str, Vec<u8>)> {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("a.npy");
     let mut out = vec![];
@@ -282,6 +281,12 @@ fn evaluate_args(scene: &Path) -> Vec<String> {
 // ---------------------------------------------------------------------------------------------
 // The corpus.
 
+/// Builds the command line for (input file, output folder).
+type Cmd = Box<dyn Fn(&Path, &Path) -> Vec<String>>;
+/// An `.npy` input format: name, a valid file, its dtype, its shape, a shape the reader refuses,
+/// a huge declared shape, and the command that reads it.
+type FormatRow = (&'static str, Vec<u8>, Dtype, Vec<usize>, Vec<usize>, Vec<usize>, Cmd);
+
 fn build(root: &Path) -> Corpus {
     let mut c = Corpus { root: root.to_path_buf(), cases: vec![] };
     let sensor = compact_sensor();
@@ -295,8 +300,7 @@ fn build(root: &Path) -> Corpus {
     let map = Array2::<f32>::from_shape_fn((24, 24), |(r, a)| ((r * 7 + a * 3) % 11) as f32);
     let scan = Array2::<f32>::from_shape_vec((sweep_points().len(), 4), sweep_points().concat()).unwrap();
     let adc_shape = [adc.dim().0, adc.dim().1, adc.dim().2];
-    type Cmd = Box<dyn Fn(&Path, &Path) -> Vec<String>>;
-    let formats: Vec<(&str, Vec<u8>, Dtype, Vec<usize>, Vec<usize>, Vec<usize>, Cmd)> = vec![
+    let formats: Vec<FormatRow> = vec![
         (
             "adc",
             {
@@ -361,7 +365,9 @@ fn build(root: &Path) -> Corpus {
                 match class {
                     "trailing-bytes" => expect = vec!["393224 data bytes, expected 393216"],
                     "wrong-dtype" => expect = vec!["wrong dtype `<f8`", "expected complex64"],
-                    "huge-declared-shape" => expect = vec!["wrong shape (100000, 1000, 1000)", "expected (128, 32, 12)"],
+                    "huge-declared-shape" => {
+                        expect = vec!["wrong shape (100000, 1000, 1000)", "expected (128, 32, 12)"]
+                    }
                     _ => {}
                 }
             }
@@ -374,8 +380,13 @@ fn build(root: &Path) -> Corpus {
             c.refused(&format!("{format}: {class}"), cmd(&input, &out), &e);
             let out_file = out.clone();
             c.last().after = Some(Box::new(move || {
-                let left: Vec<_> = std::fs::read_dir(&out_file).map(|d| d.flatten().map(|e| e.path()).collect()).unwrap_or_default();
-                if left.is_empty() { Ok(()) } else { Err(format!("a refused input left output files: {left:?}")) }
+                let left: Vec<_> =
+                    std::fs::read_dir(&out_file).map(|d| d.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+                if left.is_empty() {
+                    Ok(())
+                } else {
+                    Err(format!("a refused input left output files: {left:?}"))
+                }
             }));
         }
         let out = c.path(&format!("{format}/layouts.out/x")).parent().unwrap().to_path_buf();
@@ -448,7 +459,7 @@ fn build(root: &Path) -> Corpus {
     ] {
         let p = c.path(&format!("adc-raw/{class}.bin"));
         std::fs::write(&p, bytes).unwrap();
-        let expect: Vec<&str> = expect.iter().copied().collect();
+        let expect: Vec<&str> = expect.to_vec();
         c.refused(
             &format!("adc raw: {class}"),
             strings(&["frontend", "--sensor", "compact", "--adc", &s(&p), "--out", &s(&c.path("adc-raw/out.npy"))]),
@@ -496,10 +507,30 @@ fn build(root: &Path) -> Corpus {
             &e,
         );
     };
-    sensor_case(&mut c, "range-crop-near-max", &|v| v["range_crop"]["start"] = serde_json::json!(u64::MAX - 2), &["range_crop"]);
-    sensor_case(&mut c, "samples-2pow30", &|v| v["samples_per_chirp"] = serde_json::json!(1u64 << 30), &["samples_per_chirp", "1073741824"]);
-    sensor_case(&mut c, "unknown-field", &|v| v["chirp_slop"] = serde_json::json!(1.0), &["unknown field `chirp_slop`"]);
-    sensor_case(&mut c, "nan-like-string", &|v| v["sample_rate_hz"] = serde_json::json!("NaN"), &["invalid type: string \"NaN\", expected f64"]);
+    sensor_case(
+        &mut c,
+        "range-crop-near-max",
+        &|v| v["range_crop"]["start"] = serde_json::json!(u64::MAX - 2),
+        &["range_crop"],
+    );
+    sensor_case(
+        &mut c,
+        "samples-2pow30",
+        &|v| v["samples_per_chirp"] = serde_json::json!(1u64 << 30),
+        &["samples_per_chirp", "1073741824"],
+    );
+    sensor_case(
+        &mut c,
+        "unknown-field",
+        &|v| v["chirp_slop"] = serde_json::json!(1.0),
+        &["unknown field `chirp_slop`"],
+    );
+    sensor_case(
+        &mut c,
+        "nan-like-string",
+        &|v| v["sample_rate_hz"] = serde_json::json!("NaN"),
+        &["invalid type: string \"NaN\", expected f64"],
+    );
     sensor_case(&mut c, "negative-rate", &|v| v["sample_rate_hz"] = serde_json::json!(-1.0), &["sample_rate_hz", "-1"]);
     let p = c.path("sensor/not-json.json");
     std::fs::write(&p, "{ \"name\": ").unwrap();
@@ -512,19 +543,42 @@ fn build(root: &Path) -> Corpus {
         (
             "patchwork-num-iter-1e8",
             r#"{"num_iter": 100000000}"#,
-            strings(&["ground", "--in", &s(&c.root.join("valid/scan.npy")), "--out", &s(&c.root.join("json/pw.out.npy")), "--params"]),
+            strings(&[
+                "ground",
+                "--in",
+                &s(&c.root.join("valid/scan.npy")),
+                "--out",
+                &s(&c.root.join("json/pw.out.npy")),
+                "--params",
+            ]),
             vec!["num_iter", "100000000"],
         ),
         (
             "patchwork-unknown",
             r#"{"num_iters": 3}"#,
-            strings(&["ground", "--in", &s(&c.root.join("valid/scan.npy")), "--out", &s(&c.root.join("json/pw.out.npy")), "--params"]),
+            strings(&[
+                "ground",
+                "--in",
+                &s(&c.root.join("valid/scan.npy")),
+                "--out",
+                &s(&c.root.join("json/pw.out.npy")),
+                "--params",
+            ]),
             vec!["unknown field `num_iters`"],
         ),
         (
             "frontend-params-unknown",
             r#"{"tdma": false}"#,
-            strings(&["frontend", "--sensor", "compact", "--adc", &s(&adc_in), "--out", &s(&c.root.join("json/fe.out.npy")), "--params"]),
+            strings(&[
+                "frontend",
+                "--sensor",
+                "compact",
+                "--adc",
+                &s(&adc_in),
+                "--out",
+                &s(&c.root.join("json/fe.out.npy")),
+                "--params",
+            ]),
             vec!["unknown field `tdma`"],
         ),
         (
@@ -582,7 +636,12 @@ fn build(root: &Path) -> Corpus {
         edit(&mut m);
         move |dir: &Path| std::fs::write(dir.join("scene.json"), serde_json::to_string(&m).unwrap()).unwrap()
     };
-    scene_case(&mut c, "scene-json-unknown-field", &edit_meta(|m| m["frame_count"] = 3.into()), &["scene.json", "unknown field `frame_count`"]);
+    scene_case(
+        &mut c,
+        "scene-json-unknown-field",
+        &edit_meta(|m| m["frame_count"] = 3.into()),
+        &["scene.json", "unknown field `frame_count`"],
+    );
     scene_case(
         &mut c,
         "geometry-1e12-azimuth-bins",
@@ -595,9 +654,24 @@ fn build(root: &Path) -> Corpus {
         &edit_meta(|m| m["geometry"]["azimuth_binz"] = 3.into()),
         &["scene.json", "unknown field `azimuth_binz`"],
     );
-    scene_case(&mut c, "frames-more-than-cubes", &edit_meta(|m| m["frames"] = 4.into()), &["cubes.npy", "(4, 128, 32, 64)"]);
-    scene_case(&mut c, "scene-json-empty", &|d| std::fs::write(d.join("scene.json"), "").unwrap(), &["scene.json", "EOF"]);
-    scene_case(&mut c, "scene-json-missing", &|d| std::fs::remove_file(d.join("scene.json")).unwrap(), &["scene.json", "No such file"]);
+    scene_case(
+        &mut c,
+        "frames-more-than-cubes",
+        &edit_meta(|m| m["frames"] = 4.into()),
+        &["cubes.npy", "(4, 128, 32, 64)"],
+    );
+    scene_case(
+        &mut c,
+        "scene-json-empty",
+        &|d| std::fs::write(d.join("scene.json"), "").unwrap(),
+        &["scene.json", "EOF"],
+    );
+    scene_case(
+        &mut c,
+        "scene-json-missing",
+        &|d| std::fs::remove_file(d.join("scene.json")).unwrap(),
+        &["scene.json", "No such file"],
+    );
     c.last().forbid = strings(&["(os error 2): No such file"]);
     scene_case(
         &mut c,
@@ -619,11 +693,27 @@ fn build(root: &Path) -> Corpus {
         },
         &["cubes.npy", "expected little-endian C-order float32", "`>f4`"],
     );
-    let write_ts = |ts: Vec<f64>| move |d: &Path| npy::write(&d.join("timestamps.npy"), &Array1::from(ts.clone())).unwrap();
-    scene_case(&mut c, "timestamps-backwards", &write_ts(vec![0.0, 0.2, 0.1]), &["timestamps.npy", "strictly increasing", "frame 2", "goes back"]);
-    scene_case(&mut c, "timestamps-duplicated", &write_ts(vec![0.0, 0.1, 0.1]), &["timestamps.npy", "frame 2", "repeats"]);
+    let write_ts =
+        |ts: Vec<f64>| move |d: &Path| npy::write(&d.join("timestamps.npy"), &Array1::from(ts.clone())).unwrap();
+    scene_case(
+        &mut c,
+        "timestamps-backwards",
+        &write_ts(vec![0.0, 0.2, 0.1]),
+        &["timestamps.npy", "strictly increasing", "frame 2", "goes back"],
+    );
+    scene_case(
+        &mut c,
+        "timestamps-duplicated",
+        &write_ts(vec![0.0, 0.1, 0.1]),
+        &["timestamps.npy", "frame 2", "repeats"],
+    );
     scene_case(&mut c, "timestamps-nan", &write_ts(vec![0.0, f64::NAN, 0.2]), &["timestamps.npy", "frame 1", "NaN"]);
-    scene_case(&mut c, "timestamps-too-few", &write_ts(vec![0.0, 0.1]), &["timestamps.npy", "2 timestamps for 3 frames"]);
+    scene_case(
+        &mut c,
+        "timestamps-too-few",
+        &write_ts(vec![0.0, 0.1]),
+        &["timestamps.npy", "2 timestamps for 3 frames"],
+    );
     scene_case(
         &mut c,
         "timestamps-wrong-dtype",
@@ -637,8 +727,18 @@ fn build(root: &Path) -> Corpus {
             npy::write(&d.join("poses.npy"), &p).unwrap();
         }
     };
-    scene_case(&mut c, "poses-zero-quaternion", &edit_poses(|p| p.row_mut(1).slice_mut(ndarray::s![3..]).fill(0.0)), &["poses.npy row 1", "quaternion", "norm"]);
-    scene_case(&mut c, "poses-odometry-gap-nan", &edit_poses(|p| p[[2, 0]] = f64::NAN), &["poses.npy row 2", "non-finite value NaN"]);
+    scene_case(
+        &mut c,
+        "poses-zero-quaternion",
+        &edit_poses(|p| p.row_mut(1).slice_mut(ndarray::s![3..]).fill(0.0)),
+        &["poses.npy row 1", "quaternion", "norm"],
+    );
+    scene_case(
+        &mut c,
+        "poses-odometry-gap-nan",
+        &edit_poses(|p| p[[2, 0]] = f64::NAN),
+        &["poses.npy row 2", "non-finite value NaN"],
+    );
     scene_case(
         &mut c,
         "poses-wrong-shape",
@@ -667,7 +767,8 @@ fn build(root: &Path) -> Corpus {
     let fortran = c.root.join("scene/poses-fortran");
     copy_dir(&scene, &fortran);
     let poses: Array2<f64> = npy::read(&fortran.join("poses.npy")).unwrap();
-    npy::write_with(&fortran.join("poses.npy"), &poses, WriteOptions { fortran_order: true, big_endian: false }).unwrap();
+    npy::write_with(&fortran.join("poses.npy"), &poses, WriteOptions { fortran_order: true, big_endian: false })
+        .unwrap();
     c.accepted("scene: poses.npy in Fortran order (valid, read)", evaluate_args(&fortran));
 
     // --- partial outputs ---------------------------------------------------------------------
@@ -694,14 +795,25 @@ fn build(root: &Path) -> Corpus {
     std::fs::write(ground_out.join("keep.txt"), "earlier").unwrap();
     c.refused(
         "ground directory mode: a bad scan after a good one",
-        strings(&["ground", "--out", &s(&ground_out), "--in", &s(&c.root.join("valid/scan.npy")), &s(&c.root.join("kitti/empty.bin"))]),
+        strings(&[
+            "ground",
+            "--out",
+            &s(&ground_out),
+            "--in",
+            &s(&c.root.join("valid/scan.npy")),
+            &s(&c.root.join("kitti/empty.bin")),
+        ]),
         &["empty.bin", "no points"],
     );
     let g2 = ground_out.clone();
     c.last().after = Some(Box::new(move || {
         let names: Vec<String> =
             std::fs::read_dir(&g2).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
-        if names == ["keep.txt"] { Ok(()) } else { Err(format!("ground left {names:?} (expected only keep.txt)")) }
+        if names == ["keep.txt"] {
+            Ok(())
+        } else {
+            Err(format!("ground left {names:?} (expected only keep.txt)"))
+        }
     }));
     // label --write-intermediate with a bad sweep in frame 1: the old labels stay, no intermediates.
     let label_scene = c.root.join("partial/label-scene");
@@ -732,7 +844,12 @@ fn build(root: &Path) -> Corpus {
     );
     let (lo, sc) = (label_out.clone(), scene.clone());
     c.last().after = Some(Box::new(move || {
-        for f in ["first_return.npy", "valid_mask.npy", "labels_intermediate/planes.json", "labels_intermediate/ground/000002.npy"] {
+        for f in [
+            "first_return.npy",
+            "valid_mask.npy",
+            "labels_intermediate/planes.json",
+            "labels_intermediate/ground/000002.npy",
+        ] {
             if !lo.join(f).exists() {
                 return Err(format!("label --out did not write {f}"));
             }

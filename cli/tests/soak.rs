@@ -38,10 +38,7 @@ const WARM_UP: usize = 100;
 /// (opt-level 1, dependencies 3) `cfar-ism` takes ~13 ms a frame and the frame path ~36 ms on a
 /// loaded 2-core machine: about three minutes for both.
 fn soak_frames(frontend: bool) -> usize {
-    let estimator = std::env::var("RADAR_OGM_SOAK_FRAMES")
-        .ok()
-        .and_then(|v| v.parse::<usize>().ok())
-        .unwrap_or(10_000);
+    let estimator = std::env::var("RADAR_OGM_SOAK_FRAMES").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(10_000);
     let n = if frontend { (estimator / 10).max(200) } else { estimator };
     n.max(2 * WARM_UP)
 }
@@ -75,8 +72,13 @@ impl Noise {
 }
 
 fn sim(level: RadarLevel) -> SimSource {
-    let mut config =
-        SimConfig { geometry: "compact".into(), frames: BASE_FRAMES, seed: 16, radar_level: level, ..SimConfig::default() };
+    let mut config = SimConfig {
+        geometry: "compact".into(),
+        frames: BASE_FRAMES,
+        seed: 16,
+        radar_level: level,
+        ..SimConfig::default()
+    };
     config.lidar.enabled = false;
     SimSource::new(config).expect("compact simulator")
 }
@@ -270,7 +272,11 @@ fn frame_path_soak() {
             }
             match &event.outcome {
                 FrameOutcome::Processed { estimate, .. } => {
-                    assert!(event.index % NAN_EVERY != NAN_EVERY - 1, "frame {}: a NaN ADC frame was processed", event.index);
+                    assert!(
+                        event.index % NAN_EVERY != NAN_EVERY - 1,
+                        "frame {}: a NaN ADC frame was processed",
+                        event.index
+                    );
                     assert_finite(estimate, &geometry, event.index);
                     processed += 1;
                     if pending_skip {

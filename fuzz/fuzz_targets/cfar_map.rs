@@ -43,7 +43,8 @@ fuzz_target!(|data: &[u8]| {
     match det.detect_into(map.view(), mask.view_mut()) {
         Ok(count) => {
             assert!(!bad, "a NaN or negative power was accepted");
-            let reference = detect_2d_reference(&params, map.view()).expect("the reference accepts what the detector did");
+            let reference =
+                detect_2d_reference(&params, map.view()).expect("the reference accepts what the detector did");
             assert_eq!(mask, reference, "fast and reference OS-CFAR differ");
             assert_eq!(count, mask.iter().filter(|&&m| m).count());
         }

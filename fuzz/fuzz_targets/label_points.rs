@@ -28,7 +28,14 @@ fuzz_target!(|data: &[u8]| LABELER.with_borrow_mut(|slot| {
     let points: Vec<[f32; 4]> = data
         .chunks_exact(4)
         .map(|c| {
-            let mut coord = |b: u8, scale: f32| if b == 0xFF { nan = true; f32::NAN } else { (b as f32 - 128.0) * scale };
+            let mut coord = |b: u8, scale: f32| {
+                if b == 0xFF {
+                    nan = true;
+                    f32::NAN
+                } else {
+                    (b as f32 - 128.0) * scale
+                }
+            };
             [coord(c[0], 0.4), coord(c[1], 0.4), coord(c[2], 0.03), c[3] as f32 / 255.0]
         })
         .collect();

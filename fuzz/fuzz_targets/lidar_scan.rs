@@ -26,7 +26,8 @@ fuzz_target!(|data: &[u8]| {
             Err(e) => {
                 common::assert_names(&e.to_string(), &path);
                 if name.ends_with(".bin") && !data.is_empty() && data.len() % 16 == 0 {
-                    let all_finite = data.chunks_exact(4).all(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]).is_finite());
+                    let all_finite =
+                        data.chunks_exact(4).all(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]).is_finite());
                     assert!(!all_finite, "a well-formed finite .bin was refused: {e}");
                 }
             }

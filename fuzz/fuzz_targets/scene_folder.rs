@@ -14,8 +14,15 @@ use nalgebra::Isometry3;
 use radar_ogm::dataset::{write_labels, SceneMeta, SceneReader, SceneWriter};
 use radar_ogm::{FirstReturn, LidarSweep, PointCloud, PolarGeometry, RdaCube, ValidMask};
 
-const FILES: [&str; 7] =
-    ["scene.json", "cubes.npy", "timestamps.npy", "poses.npy", "first_return.npy", "valid_mask.npy", "lidar/000001.npy"];
+const FILES: [&str; 7] = [
+    "scene.json",
+    "cubes.npy",
+    "timestamps.npy",
+    "poses.npy",
+    "first_return.npy",
+    "valid_mask.npy",
+    "lidar/000001.npy",
+];
 
 fn valid_scene(dir: &std::path::Path) {
     let g = PolarGeometry::compact();

@@ -41,7 +41,10 @@ fuzz_target!(|data: &[u8]| {
             assert!(finite, "a non-finite motion was accepted");
             for v in out.iter() {
                 assert!(v.is_finite());
-                assert!(*v == fill || source.iter().any(|s| s == v), "warped value {v} is neither a source value nor the fill");
+                assert!(
+                    *v == fill || source.iter().any(|s| s == v),
+                    "warped value {v} is neither a source value nor the fill"
+                );
             }
         }
         Err(e) => assert!(!finite, "a finite motion was refused: {e}"),

@@ -436,7 +436,12 @@ impl OsCfar1d {
             return Err(radar_ogm::Error::shape("1-D OS-CFAR output mask", profile.len(), out.len()).into());
         }
         if let Some(i) = profile.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(bad_value("1-D OS-CFAR profile power".into(), format!("bin {i}"), profile[i], "power must be ≥ 0"));
+            return Err(bad_value(
+                "1-D OS-CFAR profile power".into(),
+                format!("bin {i}"),
+                profile[i],
+                "power must be ≥ 0",
+            ));
         }
         out.fill(false);
         self.detect_by(profile.len(), |j| profile[j], |j| out[j] = true)
