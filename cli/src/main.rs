@@ -58,7 +58,7 @@ fn main() {
         Command::Prepare(a) => cmd::prepare::run(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", radar_ogm_cli::output::error_message(&e));
         std::process::exit(1);
     }
 }
