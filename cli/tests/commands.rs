@@ -250,7 +250,6 @@ fn label_without_a_sweep_fails_naming_it_and_keeps_the_old_labels() {
 }
 
 #[test]
-#[ignore = "issue 16: `label --write-intermediate` leaves the ground masks written before a failing frame"]
 fn label_with_intermediates_leaves_nothing_half_written() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = tmp.path().join("scene_1");
@@ -517,7 +516,6 @@ fn frontend_refuses_a_corrupt_frame_naming_it() {
 }
 
 #[test]
-#[ignore = "issue 16: directory-mode `frontend` leaves the cubes written before a bad frame"]
 fn frontend_directory_mode_leaves_nothing_half_written() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("adc");
@@ -673,7 +671,6 @@ fn ground_segments_one_scan_and_several_into_a_directory() {
 }
 
 #[test]
-#[ignore = "issue 16: directory-mode `ground` leaves the masks written before a bad scan"]
 fn ground_directory_mode_leaves_nothing_half_written() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, bad) = (tmp.path().join("a.npy"), tmp.path().join("bad.npy"));
