@@ -4,9 +4,8 @@
 //! output left behind. `help_lists_every_subcommand` fails when a subcommand is added without a
 //! test here.
 //!
-//! Partial output left by a failing directory-mode run belongs to issue 16 ("outputs written to a
-//! temporary name and renamed when complete"); those tests assert the correct behaviour and are
-//! `#[ignore]`d with that reason until it lands.
+//! A failing directory-mode run leaves nothing half-written (outputs are staged and renamed when
+//! complete, issue 16); the `*_leaves_nothing_half_written` tests hold it.
 
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
