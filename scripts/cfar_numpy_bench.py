@@ -117,7 +117,12 @@ def main() -> int:
     print(f"Rust  2-D OS-CFAR (same map): median {rust_ms:.3f} ms over {args.repeat} run(s), "
           f"{int(mask_rs.sum())} detections")
     print(f"masks identical: {same} ({int((mask_np != mask_rs).sum())} differing cells)")
-    print(f"speed-up Rust / NumPy: {numpy_ms / rust_ms:.1f}x (target >= 20x)")
+    release = os.sep + "release" + os.sep in os.path.abspath(args.rust_bin)
+    if release:
+        print(f"speed-up Rust / NumPy: {numpy_ms / rust_ms:.1f}x (target >= 20x)")
+    else:
+        print(f"Rust / NumPy time ratio {numpy_ms / rust_ms:.1f}x with a non-release binary: "
+              "not a benchmark result (pass a release build for the speed-up)")
     return 0 if same else 1
 
 
