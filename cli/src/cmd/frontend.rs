@@ -60,7 +60,9 @@ pub struct Args {
     pub params: Option<PathBuf>,
 }
 
-fn load_sensor(spec: &str) -> anyhow::Result<SensorConfig> {
+/// `--sensor`: a shipped name (`radelft`, `compact`) or a JSON `SensorConfig` file, validated
+/// (also used by `prepare`).
+pub(crate) fn load_sensor(spec: &str) -> anyhow::Result<SensorConfig> {
     match spec {
         "radelft" | "compact" => Ok(SensorConfig::by_name(spec)?),
         path => {

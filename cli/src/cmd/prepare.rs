@@ -109,21 +109,6 @@ pub fn select_scenes(
     })
 }
 
-fn load_sensor(spec: &str) -> anyhow::Result<SensorConfig> {
-    match spec {
-        "radelft" | "compact" => Ok(SensorConfig::by_name(spec)?),
-        path => {
-            let text = std::fs::read_to_string(path).with_context(|| {
-                format!("--sensor `{path}` is neither `radelft`, `compact` nor a readable JSON file")
-            })?;
-            let cfg: SensorConfig =
-                serde_json::from_str(&text).with_context(|| format!("{path}: not a JSON SensorConfig"))?;
-            cfg.validate().with_context(|| format!("{path}: invalid sensor config"))?;
-            Ok(cfg)
-        }
-    }
-}
-
 fn read_json<T: serde::de::DeserializeOwned + Default>(p: &Option<PathBuf>) -> anyhow::Result<T> {
     match p {
         Some(p) => {
@@ -252,7 +237,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let params: RadelftParams = read_json(&args.params)?;
     params.validate()?;
     let label_params: LabelParams = read_json(&args.label_params)?;
-    let sensor = load_sensor(&args.sensor)?;
+    let sensor = super::frontend::load_sensor(&args.sensor)?;
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let all = list_scenes(&args.radelft)?;
     let scenes = select_scenes(&all, &args.scenes, shard)?;
