@@ -25,6 +25,10 @@
 //! ln(0.12/0.88) ≈ −1.992 and ln(0.97/0.03) ≈ +3.476. OctoMap clamps after each recursive
 //! update; here the K-frame window is re-summed every frame and the clamp is applied to the sum,
 //! so that one frame's outlier evidence cannot be locked in beyond the bound.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the log-odds buffers are allocated with the geometry's grid shape at construction, and every grid passed in is shape-checked first"
+)]
 
 use nalgebra::Isometry3;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2};

@@ -34,9 +34,9 @@ pub fn finite<T: Copy + Into<f64>>(field: &str, value: T) -> Result<T> {
 
 /// Every value of `values` is finite; the error names the first offender's index.
 pub fn all_finite<T: Copy + Into<f64>>(field: &str, values: &[T]) -> Result<()> {
-    match values.iter().position(|v| !(*v).into().is_finite()) {
+    match values.iter().enumerate().find(|(_, v)| !(**v).into().is_finite()) {
         None => Ok(()),
-        Some(i) => Err(invalid(&format!("{field}[{i}]"), format!("must be a finite number, got {}", values[i].into()))),
+        Some((i, &v)) => Err(invalid(&format!("{field}[{i}]"), format!("must be a finite number, got {}", v.into()))),
     }
 }
 

@@ -1,4 +1,8 @@
 //! The range–Doppler–azimuth cube.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "layout conversion of a cube whose (R, D, A) shape was checked against the geometry; the ranges are rows of that shape"
+)]
 
 use ndarray::{Array2, Array3, ArrayView3, ArrayViewMut3, Axis};
 
@@ -40,10 +44,10 @@ impl RdaCube {
         }
         let data = if data.is_standard_layout() { data } else { data.as_standard_layout().to_owned() };
         let slice = data.as_slice().unwrap_or(&[]);
-        if let Some(i) = slice.iter().position(|v| !v.is_finite() || *v < 0.0) {
+        if let Some((i, &v)) = slice.iter().enumerate().find(|(_, v)| !v.is_finite() || **v < 0.0) {
             let (d, a) = (expected.1, expected.2);
             let location = format!("(range {}, doppler {}, azimuth {})", i / (d * a), (i / a) % d, i % a);
-            let value = slice[i] as f64;
+            let value = v as f64;
             return Err(if value.is_finite() {
                 Error::InvalidValue {
                     what: "RdaCube magnitude".into(),

@@ -78,13 +78,13 @@ pub fn pose_to_row(p: &Isometry3<f64>) -> Pose7 {
 /// (x, y, z, qx, qy, qz, qw) → pose; the quaternion is normalised, a zero or non-finite one is
 /// an error.
 pub fn row_to_pose(row: &[f64], what: &str) -> Result<Isometry3<f64>> {
-    if row.len() != 7 {
+    let &[x, y, z, qx, qy, qz, qw] = row else {
         return Err(Error::shape(what, "7 values (x, y, z, qx, qy, qz, qw)", row.len()));
+    };
+    if let Some((i, &value)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::NonFinite { what: what.into(), location: format!("component {i}"), value });
     }
-    if let Some(i) = row.iter().position(|v| !v.is_finite()) {
-        return Err(Error::NonFinite { what: what.into(), location: format!("component {i}"), value: row[i] });
-    }
-    let q = Quaternion::new(row[6], row[3], row[4], row[5]);
+    let q = Quaternion::new(qw, qx, qy, qz);
     let norm = q.norm();
     if norm < 1e-9 {
         return Err(Error::InvalidValue {
@@ -94,7 +94,7 @@ pub fn row_to_pose(row: &[f64], what: &str) -> Result<Isometry3<f64>> {
             requirement: "the quaternion's norm must be > 1e-9 (a rotation)".into(),
         });
     }
-    Ok(Isometry3::from_parts(Translation3::new(row[0], row[1], row[2]), UnitQuaternion::from_quaternion(q)))
+    Ok(Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_quaternion(q)))
 }
 
 /// `scene.json` (unknown fields are refused, like every JSON we read).
@@ -268,7 +268,12 @@ impl SceneWriter {
         let flat: Vec<f32> = sweep.cloud.points.iter().flatten().copied().collect();
         let arr = Array2::from_shape_vec((n, 4), flat).map_err(|e| npy_err(&dir, e))?;
         npy::write(&dir.join(format!("{index:06}.npy")), &arr)?;
-        self.lidar_times[index] = sweep.timestamp;
+        // `lidar_times` has one entry per pushed frame, and index < frames pushed (checked above).
+        let slot = self
+            .lidar_times
+            .get_mut(index)
+            .ok_or_else(|| Error::shape("LiDAR frame index", "a pushed frame", index))?;
+        *slot = sweep.timestamp;
         self.wrote_lidar = true;
         Ok(())
     }
@@ -334,19 +339,14 @@ pub fn write_labels(dir: &Path, first_returns: &[FirstReturn], mask: &ValidMask)
 /// `timestamps.npy`: finite and strictly increasing (a backwards or repeated time is refused,
 /// naming the file and the frame).
 fn check_timestamps(path: &Path, times: &[f64]) -> Result<()> {
-    if let Some(i) = times.iter().position(|t| !t.is_finite()) {
-        return Err(npy_err(path, format!("frame {i}: timestamp {} is not a finite number of seconds", times[i])));
+    if let Some((i, t)) = times.iter().enumerate().find(|(_, t)| !t.is_finite()) {
+        return Err(npy_err(path, format!("frame {i}: timestamp {t} is not a finite number of seconds")));
     }
-    if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
-        let what = if times[i] == times[i - 1] { "repeats" } else { "goes back from" };
+    if let Some((i, (prev, next))) = times.iter().zip(times.iter().skip(1)).enumerate().find(|(_, (p, n))| n <= p) {
+        let what = if next == prev { "repeats" } else { "goes back from" };
         return Err(npy_err(
             path,
-            format!(
-                "timestamps must be strictly increasing: frame {i} at {} s {what} frame {} at {} s",
-                times[i],
-                i - 1,
-                times[i - 1]
-            ),
+            format!("timestamps must be strictly increasing: frame {} at {next} s {what} frame {i} at {prev} s", i + 1),
         ));
     }
     Ok(())
@@ -426,8 +426,7 @@ impl CubeIndex {
     pub fn read(dir: &Path, frames: usize) -> Result<Self> {
         let path = dir.join(CUBE_INDEX_FILE);
         let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-        let index: CubeIndex =
-            serde_json::from_str(&text).map_err(|source| Error::Json { what: path.display().to_string(), source })?;
+        let index: CubeIndex = crate::json::from_str(&text, &path.display().to_string())?;
         if index.frames.len() != frames {
             return Err(npy_err(&path, format!("{} entries for {frames} frames (scene.json)", index.frames.len())));
         }
@@ -488,8 +487,7 @@ impl SceneReader {
         let dir = dir.as_ref().to_path_buf();
         let meta_path = dir.join("scene.json");
         let text = std::fs::read_to_string(&meta_path).map_err(io_err(&meta_path))?;
-        let meta: SceneMeta = serde_json::from_str(&text)
-            .map_err(|source| Error::Json { what: meta_path.display().to_string(), source })?;
+        let meta: SceneMeta = crate::json::from_str(&text, &meta_path.display().to_string())?;
         let cubes = dir.join("cubes.npy");
         let store = if !cubes.exists() && dir.join(CUBE_INDEX_FILE).exists() {
             let index = CubeIndex::read(&dir, meta.frames)?;
@@ -550,11 +548,8 @@ impl SceneReader {
             if times.len() != meta.frames {
                 return Err(npy_err(&lt_path, format!("{} sweep times for {} frames", times.len(), meta.frames)));
             }
-            if let Some(i) = times.iter().position(|t| t.is_infinite()) {
-                return Err(npy_err(
-                    &lt_path,
-                    format!("frame {i}: sweep time {} (finite, or NaN for no sweep)", times[i]),
-                ));
+            if let Some((i, t)) = times.iter().enumerate().find(|(_, t)| t.is_infinite()) {
+                return Err(npy_err(&lt_path, format!("frame {i}: sweep time {t} (finite, or NaN for no sweep)")));
             }
             Some(times)
         } else {
@@ -642,16 +637,16 @@ impl SceneReader {
         // Little-endian f32 through a fixed stack buffer: no per-frame heap allocation.
         let mut bytes = [0u8; 1 << 16];
         for chunk in dst.chunks_mut(bytes.len() / 4) {
-            let raw = &mut bytes[..chunk.len() * 4];
+            // chunk.len() ≤ bytes.len() / 4 by the chunking above.
+            let raw = bytes.get_mut(..chunk.len() * 4).ok_or_else(|| npy_err(&path, "internal: read buffer size"))?;
             f.read_exact(raw).map_err(|_| npy_err(&path, format!("truncated: frame {t} is incomplete")))?;
             npy::decode_slice(&path, raw, false, chunk)?;
         }
-        if let Some(i) = dst.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+        if let Some((i, v)) = dst.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
             return Err(npy_err(
                 &path,
                 format!(
-                    "frame {t}: RdaCube magnitude (must be finite and ≥ 0): value {} at (range {}, doppler {}, azimuth {})",
-                    dst[i],
+                    "frame {t}: RdaCube magnitude (must be finite and ≥ 0): value {v} at (range {}, doppler {}, azimuth {})",
                     i / (d * a),
                     (i / a) % d,
                     i % a
@@ -674,8 +669,14 @@ impl SceneReader {
         if arr.dim().1 != 4 && arr.dim().1 != 3 {
             return Err(npy_err(&path, format!("expected (N, 4) or (N, 3), found {:?}", arr.dim())));
         }
-        let points: Vec<[f32; 4]> =
-            arr.outer_iter().map(|p| [p[0], p[1], p[2], if p.len() == 4 { p[3] } else { 0.0 }]).collect();
+        let points: Vec<[f32; 4]> = arr
+            .outer_iter()
+            .map(|row| {
+                let mut p = [0.0; 4];
+                p.iter_mut().zip(row.iter()).for_each(|(o, &v)| *o = v);
+                p
+            })
+            .collect();
         let cloud = PointCloud::new(points).map_err(|e| npy_err(&path, e))?;
         let timestamp = self.lidar_times.as_ref().and_then(|v| v.get(t).copied()).filter(|v| v.is_finite());
         Ok(Some(LidarSweep { timestamp: timestamp.unwrap_or(radar_time), cloud }))
@@ -731,7 +732,11 @@ impl FrameSource for SceneReader {
         // Advance first: a corrupt frame is an error for this frame only (FrameSource contract).
         self.cursor += 1;
         frame.index = t;
-        frame.timestamp = self.timestamps[t];
+        frame.timestamp = self
+            .timestamps
+            .get(t)
+            .copied()
+            .ok_or_else(|| Error::shape("timestamps.npy entries", format!("> frame {t}"), self.timestamps.len()))?;
         self.cube_into(t, frame.radar.reuse_cube(&self.meta.geometry))?;
         frame.lidar = self.lidar(t)?;
         Ok(true)

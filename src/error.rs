@@ -175,18 +175,18 @@ impl Error {
 
 /// Check that every value of a slice is finite; report the first offender.
 pub fn check_finite_f32(what: &str, values: &[f32]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
+    match values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         None => Ok(()),
-        Some(i) => {
-            Err(Error::NonFinite { what: what.into(), location: format!("flat index {i}"), value: values[i] as f64 })
+        Some((i, &v)) => {
+            Err(Error::NonFinite { what: what.into(), location: format!("flat index {i}"), value: v as f64 })
         }
     }
 }
 
 /// Check that every value of a slice is finite; report the first offender.
 pub fn check_finite_f64(what: &str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
+    match values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         None => Ok(()),
-        Some(i) => Err(Error::NonFinite { what: what.into(), location: format!("flat index {i}"), value: values[i] }),
+        Some((i, &value)) => Err(Error::NonFinite { what: what.into(), location: format!("flat index {i}"), value }),
     }
 }

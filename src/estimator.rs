@@ -207,8 +207,7 @@ impl EstimatorRegistry {
     }
     /// Build from a JSON string.
     pub fn build_from_json(&self, json: &str, geometry: &PolarGeometry) -> Result<Box<dyn OccupancyEstimator>> {
-        let config: EstimatorConfig =
-            serde_json::from_str(json).map_err(|source| Error::Json { what: "estimator config".into(), source })?;
+        let config: EstimatorConfig = crate::json::from_str(json, "estimator config")?;
         self.build(&config, geometry)
     }
 }
@@ -218,5 +217,5 @@ pub fn params_from_json<P: serde::de::DeserializeOwned + Default>(what: &str, va
     if value.is_null() {
         return Ok(P::default());
     }
-    serde_json::from_value(value.clone()).map_err(|source| Error::Json { what: format!("{what} parameters"), source })
+    crate::json::from_value(value.clone(), &format!("{what} parameters"))
 }

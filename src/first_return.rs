@@ -1,4 +1,8 @@
 //! First return per azimuth column, and its probability distribution.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "columns and bins are bounded by the (A, R) the distribution or label was built with; `set` checks its arguments before writing"
+)]
 
 use ndarray::{Array2, ArrayView1, ArrayView2};
 

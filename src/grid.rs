@@ -91,7 +91,7 @@ impl ValidMask {
     pub fn from_geometry(geometry: &PolarGeometry) -> Self {
         let (r, a) = geometry.grid_shape();
         let cols = geometry.valid_columns();
-        ValidMask { mask: Array2::from_shape_fn((r, a), |(_, j)| cols[j]) }
+        ValidMask { mask: Array2::from_shape_fn((r, a), |(_, j)| cols.get(j).copied().unwrap_or(false)) }
     }
     /// Wrap an explicit (R, A) mask.
     pub fn from_array(mask: Array2<bool>) -> Self {

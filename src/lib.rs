@@ -52,9 +52,10 @@
 //! `nalgebra::Isometry3<f64>` (world ← vehicle), extrinsics vehicle ← sensor. The no-hit
 //! index of a column is R. See `DESIGN.md` for the full contract.
 #![deny(missing_docs)]
-// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
-// targeted `allow` with the reason it cannot fail. Tests may unwrap.
-#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` or an
+// index that could panic needs a targeted `allow` with the reason it cannot fail (numeric kernels
+// carry a module-level `allow` stating the invariant that bounds their indices). Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing))]
 
 pub mod accumulate;
 pub mod adc;
@@ -71,6 +72,7 @@ pub mod geometry;
 pub mod grid;
 pub mod grid_renderer;
 pub mod ground;
+pub mod json;
 pub mod labels;
 pub mod metrics;
 pub mod npy;

@@ -24,6 +24,10 @@
 //! reports how many there were ([`MethodSummary::frames_without_free`],
 //! [`MethodSummary::frames_without_unfree`]). No metric is ever NaN: an empty valid mask or a
 //! sequence with no frames is an error instead.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "prediction and target are checked to have the same (R, A) shape, and valid columns are < A, before any index is taken"
+)]
 
 use std::fmt;
 

@@ -149,13 +149,13 @@ pub trait NpyElement: Copy + Sized + 'static {
     fn encode(self, out: &mut Vec<u8>, big_endian: bool);
 }
 
-fn arr<const N: usize>(bytes: &[u8], big_endian: bool) -> [u8; N] {
-    let mut a = [0u8; N];
-    a.copy_from_slice(&bytes[..N]);
+/// The first N bytes as an array (reversed for big endian); `None` if there are fewer.
+fn arr<const N: usize>(bytes: &[u8], big_endian: bool) -> Option<[u8; N]> {
+    let mut a: [u8; N] = bytes.get(..N)?.try_into().ok()?;
     if big_endian {
         a.reverse();
     }
-    a
+    Some(a)
 }
 
 fn put<const N: usize>(out: &mut Vec<u8>, mut le: [u8; N], big_endian: bool) {
@@ -170,7 +170,7 @@ macro_rules! scalar_element {
         impl NpyElement for $t {
             const DTYPE: Dtype = $d;
             fn decode(bytes: &[u8], big_endian: bool) -> Option<Self> {
-                Some(<$t>::from_le_bytes(arr::<$n>(bytes, big_endian)))
+                Some(<$t>::from_le_bytes(arr::<$n>(bytes, big_endian)?))
             }
             fn encode(self, out: &mut Vec<u8>, big_endian: bool) {
                 put(out, self.to_le_bytes(), big_endian)
@@ -189,7 +189,7 @@ scalar_element!(f64, Dtype::F64, 8);
 impl NpyElement for bool {
     const DTYPE: Dtype = Dtype::Bool;
     fn decode(bytes: &[u8], _big_endian: bool) -> Option<Self> {
-        match bytes[0] {
+        match bytes.first()? {
             0 => Some(false),
             1 => Some(true),
             _ => None,
@@ -204,8 +204,8 @@ impl NpyElement for Complex32 {
     const DTYPE: Dtype = Dtype::Complex64;
     fn decode(bytes: &[u8], big_endian: bool) -> Option<Self> {
         Some(Complex32::new(
-            f32::from_le_bytes(arr::<4>(&bytes[..4], big_endian)),
-            f32::from_le_bytes(arr::<4>(&bytes[4..8], big_endian)),
+            f32::from_le_bytes(arr::<4>(bytes, big_endian)?),
+            f32::from_le_bytes(arr::<4>(bytes.get(4..)?, big_endian)?),
         ))
     }
     fn encode(self, out: &mut Vec<u8>, big_endian: bool) {
@@ -218,8 +218,8 @@ impl NpyElement for Complex64 {
     const DTYPE: Dtype = Dtype::Complex128;
     fn decode(bytes: &[u8], big_endian: bool) -> Option<Self> {
         Some(Complex64::new(
-            f64::from_le_bytes(arr::<8>(&bytes[..8], big_endian)),
-            f64::from_le_bytes(arr::<8>(&bytes[8..16], big_endian)),
+            f64::from_le_bytes(arr::<8>(bytes, big_endian)?),
+            f64::from_le_bytes(arr::<8>(bytes.get(8..)?, big_endian)?),
         ))
     }
     fn encode(self, out: &mut Vec<u8>, big_endian: bool) {
@@ -434,7 +434,9 @@ fn read_values<T: NpyElement>(path: &Path, reader: &mut impl Read, header: &NpyH
     let mut left = n;
     while left > 0 {
         let take = left.min(chunk.len() / item);
-        let bytes = &mut chunk[..take * item];
+        // take·item ≤ chunk.len() by the choice of take; `get_mut` keeps that local argument
+        // from becoming a panic if the arithmetic above is ever changed.
+        let bytes = chunk.get_mut(..take * item).ok_or_else(|| bad(path, "internal: read chunk size"))?;
         reader.read_exact(bytes).map_err(|e| {
             if e.kind() == std::io::ErrorKind::UnexpectedEof {
                 bad(path, format!("truncated: data end after {} of {n} elements", n - left))
@@ -444,7 +446,15 @@ fn read_values<T: NpyElement>(path: &Path, reader: &mut impl Read, header: &NpyH
         })?;
         for (k, b) in bytes.chunks_exact(item).enumerate() {
             let v = T::decode(b, header.big_endian).ok_or_else(|| {
-                bad(path, format!("element {} is not a valid {} (byte {:#04x})", n - left + k, T::DTYPE, b[0]))
+                bad(
+                    path,
+                    format!(
+                        "element {} is not a valid {} (byte {:#04x})",
+                        n - left + k,
+                        T::DTYPE,
+                        b.first().copied().unwrap_or(0)
+                    ),
+                )
             })?;
             values.push(v);
         }

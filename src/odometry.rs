@@ -13,6 +13,12 @@ pub struct OdometryTrack {
     poses: Vec<Isometry3<f64>>,
 }
 
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the constructor is the only way to build a track and guarantees ≥ 1 pose and one \
+              time per pose (private fields), so times[0], times[len − 1] and the bracket \
+              [i − 1, i] with 1 ≤ i < len are in bounds"
+)]
 impl OdometryTrack {
     /// Build a track; errors on an empty track, unequal lengths, non-finite values or
     /// timestamps that are not strictly increasing.

@@ -921,12 +921,12 @@ fn process_frame(
             false,
         ));
     }
-    if let Some(i) = cube.as_slice().iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    if let Some((i, &v)) = cube.as_slice().iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
         let (_, d, a) = expected;
         return Err((
             SkipReason::InvalidCubeValue {
                 location: format!("(range {}, doppler {}, azimuth {})", i / (d * a), (i / a) % d, i % a),
-                value: cube.as_slice()[i] as f64,
+                value: v as f64,
             },
             false,
         ));

@@ -15,11 +15,11 @@ impl PointCloud {
     /// Wrap points, rejecting NaN or infinite coordinates (the index of the first offender is
     /// reported).
     pub fn new(points: Vec<[f32; 4]>) -> Result<Self> {
-        if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !p.iter().all(|v| v.is_finite())) {
             return Err(Error::NonFinite {
                 what: "LiDAR point".into(),
                 location: format!("point {i}"),
-                value: points[i].iter().copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN) as f64,
+                value: p.iter().copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN) as f64,
             });
         }
         Ok(PointCloud { points })

@@ -100,12 +100,12 @@ impl SensorFrame {
     /// Store a LiDAR sweep in this frame, reusing the point buffer of the sweep already held.
     /// Errors (and stores no sweep) if a point has a NaN or infinite coordinate.
     pub fn set_lidar(&mut self, timestamp: f64, points: &[[f32; 4]]) -> Result<()> {
-        if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !p.iter().all(|v| v.is_finite())) {
             self.lidar = None;
             return Err(Error::NonFinite {
                 what: "LiDAR point".into(),
                 location: format!("frame {}, point {i}", self.index),
-                value: points[i].iter().copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN) as f64,
+                value: p.iter().copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN) as f64,
             });
         }
         let sweep = self.lidar.get_or_insert_with(|| LidarSweep { timestamp, cloud: PointCloud::default() });

@@ -18,6 +18,10 @@
 //!
 //! A plugin enables it as a dev-dependency:
 //! `radar-ogm = { workspace = true, features = ["testkit"] }`.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "test helpers over arrays they create (feature `testkit`, not used at run time)"
+)]
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 

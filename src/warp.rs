@@ -49,6 +49,10 @@
 //! the compiler vectorises), then the four-tap gathers. Rows run in parallel with rayon; output
 //! goes into a caller-owned buffer and the scratch lives on the stack, so a call allocates
 //! nothing.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "taps are clamped offsets from a target cell and `sample` checks them against (R, A) before reading; the per-row tables have one entry per bin"
+)]
 
 use nalgebra::Isometry3;
 use ndarray::{ArrayView2, ArrayViewMut2};

@@ -317,7 +317,10 @@ pub struct RowConfig {
 /// Read a `--config` file.
 pub fn load_config(path: &Path) -> Result<RowConfig> {
     let text = std::fs::read_to_string(path).map_err(io_err(path))?;
-    serde_json::from_str(&text).map_err(|e| CompareError::Config { path: path.to_path_buf(), reason: e.to_string() })
+    radar_ogm::json::from_str_field(&text).map_err(|(field, e)| CompareError::Config {
+        path: path.to_path_buf(),
+        reason: if field.is_empty() { e.to_string() } else { format!("field {field}: {e}") },
+    })
 }
 
 /// The rows to run: built-ins with config rows replacing them by key (others appended), then
@@ -623,7 +626,9 @@ pub fn ensure_main_job_data(dir: &Path, frames: usize) -> Result<()> {
     if let Ok(text) = std::fs::read_to_string(&stamp) {
         if let Ok(mut have) = serde_json::from_str::<serde_json::Value>(&text) {
             let cached = have.get("frames").and_then(|f| f.as_u64()).unwrap_or(0);
-            have["frames"] = want["frames"].clone();
+            if let (Some(obj), Some(f)) = (have.as_object_mut(), want.get("frames")) {
+                obj.insert("frames".into(), f.clone());
+            }
             if have == want && cached >= frames as u64 && dir.join("scene_6/first_return.npy").is_file() {
                 return Ok(());
             }
@@ -1148,6 +1153,9 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
     let (plans, split): (Vec<FoldPlan>, SplitSpec) = match options.split {
         SplitKind::Thesis => {
             let test: Vec<usize> = if main_job { vec![THESIS_TEST] } else { options.test_scenes.clone() };
+            if test.is_empty() {
+                return Err(CompareError::Data { dir: dataset.dir.clone(), reason: "no test scene given".into() });
+            }
             for t in &test {
                 if !labelled.contains(t) {
                     return Err(CompareError::Data {
@@ -1198,7 +1206,8 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
                 skipped.push(k.clone());
             }
         }
-        folds.push(Fold { test_scene: plan.test[0], methods: methods.clone() });
+        // Every plan has ≥ 1 test scene (thesis: checked above; LOSO: one per labelled scene).
+        folds.push(Fold { test_scene: plan.test.first().copied().unwrap_or_default(), methods: methods.clone() });
         if i == 0 {
             first_fold = Some((fold, methods));
         }
@@ -1257,7 +1266,7 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
             let _ = write!(
                 tables,
                 "## Efficiency (fold of scene {})\n\n{}",
-                folds[0].test_scene,
+                folds.first().map_or(0, |f| f.test_scene),
                 efficiency_table(&efficiency, &skipped)
             );
             let report = Report {

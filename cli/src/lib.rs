@@ -3,7 +3,7 @@
 //! and `examples/compare.rs` call — the README's main job.
 
 // The commands return typed errors instead of panicking on input (issue 16).
-#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing))]
 
 pub mod cmd;
 pub mod compare;

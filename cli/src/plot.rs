@@ -7,6 +7,7 @@
 //! `ab_glyph` backend: no system font or fontconfig is needed. Pixels are encoded to PNG by
 //! `image`. Every function returns a [`PlotInfo`] with the legend labels it drew, so tests can
 //! check them without reading text back from pixels.
+#![allow(clippy::indexing_slicing, reason = "plot data series are built here with one value per axis point")]
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

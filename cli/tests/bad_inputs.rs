@@ -440,6 +440,17 @@ fn build(root: &Path) -> Corpus {
         strings(&["frontend", "--sensor", "compact", "--adc", &s(&p), "--out", &s(&c.path("adc/nan.out.npy"))]),
         &["nan.npy", "(sample 1, loop 2, channel 3)"],
     );
+    // Finite but beyond any ADC's range: the chain's output would overflow f32 (found by the
+    // `adc_file` fuzz target: 1e30 gave infinite magnitudes).
+    let mut huge_adc = adc.clone();
+    huge_adc[[4, 0, 5]].im = 1e30;
+    let p = c.path("adc/huge.npy");
+    npy::write(&p, &huge_adc).unwrap();
+    c.refused(
+        "adc: finite sample beyond MAX_ADC_SAMPLE",
+        strings(&["frontend", "--sensor", "compact", "--adc", &s(&p), "--out", &s(&c.path("adc/huge.out.npy"))]),
+        &["huge.npy", "(sample 4, loop 0, channel 5)", "MAX_ADC_SAMPLE"],
+    );
     let mut nan_scan = scan.clone();
     nan_scan[[7, 1]] = f32::NAN;
     let p = c.path("lidar-npy/nan.npy");
@@ -518,6 +529,12 @@ fn build(root: &Path) -> Corpus {
         "samples-2pow30",
         &|v| v["samples_per_chirp"] = serde_json::json!(1u64 << 30),
         &["samples_per_chirp", "1073741824"],
+    );
+    sensor_case(
+        &mut c,
+        "wrong-type-nested",
+        &|v| v["range_crop"]["start"] = serde_json::json!("three"),
+        &["field range_crop.start", "invalid type: string \"three\""],
     );
     sensor_case(
         &mut c,

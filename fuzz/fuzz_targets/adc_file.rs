@@ -2,7 +2,7 @@
 //! compact sensor, then through the frontend.
 //!
 //! Invariants: a file is accepted only with exactly the sensor's (samples, loops, channels)
-//! and finite samples; the frontend turns an accepted frame into a cube of the sensor's
+//! and finite samples within ±`MAX_ADC_SAMPLE`; the frontend turns an accepted frame into a cube of the sensor's
 //! geometry whose magnitudes are finite and ≥ 0; every error names the file.
 #![no_main]
 
@@ -32,7 +32,7 @@ fuzz_target!(|data: &[u8]| FRONTEND.with_borrow_mut(|slot| {
         match adc_file::read_adc(&path, &sensor) {
             Ok(adc) => {
                 assert_eq!(adc.data.dim(), (sensor.samples_per_chirp, sensor.chirp_loops, sensor.virtual_channels()));
-                assert!(adc.data.iter().all(|x| x.re.is_finite() && x.im.is_finite()));
+                assert!(adc.data.iter().all(|x| radar_ogm::adc::sample_in_range(*x)));
                 fe.process(&adc, cube).expect("the frontend accepts a checked frame");
                 assert!(cube.as_slice().iter().all(|v| v.is_finite() && *v >= 0.0), "non-finite or negative magnitude");
             }

@@ -31,4 +31,28 @@ fuzz_target!(|data: &[u8]| {
     round_trip::<radar_ogm_patchwork::PatchworkParams>(text, |p| p.validate().is_ok());
     let sensor = radar_ogm::SensorConfig::compact();
     round_trip::<radar_ogm_frontend::FrontendParams>(text, |p| p.validate(&sensor).is_ok());
+    // The ONNX estimators' parameters and session options.
+    round_trip::<radar_ogm_onnx::SessionParams>(text, |p| p.validate("session").is_ok());
+    round_trip::<radar_ogm_onnx::FirstReturnParams>(text, |p| p.validate("first_return").is_ok());
+    round_trip::<radar_ogm_onnx::PolarNetParams>(text, |p| p.validate("polarnet").is_ok());
+    round_trip::<radar_ogm_onnx::TemporalParams>(text, |p| p.validate("temporal").is_ok());
+    round_trip::<radar_ogm_onnx::LearnedIsmParams>(text, |p| p.validate().is_ok());
+    // The RaDelft plugin's scene parameters and TI calibration (against a 12-TX sensor: RaDelft's).
+    round_trip::<radar_ogm_radelft::RadelftParams>(text, |p| p.validate().is_ok());
+    let radelft = radar_ogm::SensorConfig::radelft();
+    round_trip::<radar_ogm_radelft::ti::TiCalibration>(text, |c| {
+        c.validate(&radelft, std::path::Path::new("c.json")).is_ok()
+    });
+    // The simulator's configuration and the baselines' parameters and prior file.
+    round_trip::<radar_ogm_sim::config::SimConfig>(text, |c| c.validate().is_ok());
+    round_trip::<radar_ogm_baselines::ColumnPriorParams>(text, |_| true);
+    round_trip::<radar_ogm_baselines::OracleParams>(text, |_| true);
+    let compact = radar_ogm::PolarGeometry::compact();
+    round_trip::<radar_ogm_baselines::ColumnPrior>(text, |p| {
+        p.check(std::path::Path::new("prior.json"), &compact).is_ok()
+    });
+    // The JSON reader with field paths must agree with serde_json on what parses.
+    let direct = serde_json::from_str::<radar_ogm::SensorConfig>(text).is_ok();
+    let with_path = radar_ogm::json::from_str::<radar_ogm::SensorConfig>(text, "s.json").is_ok();
+    assert_eq!(direct, with_path, "radar_ogm::json::from_str and serde_json disagree");
 });

@@ -1,8 +1,10 @@
 //! Fuzz target: polar warping of an arbitrary log-odds grid under an arbitrary rigid motion.
 //!
 //! Invariants: the identity motion gives the grid back exactly (every target cell centre is a
-//! source cell centre); any finite motion gives finite values, each either a source value or the
-//! fill (nearest-bin warping copies, never invents); a non-finite motion is refused.
+//! source cell centre); any finite motion gives finite values, each either the fill (outside the
+//! source field of view) or a bilinear blend of source values, so within the source's [min, max]
+//! (bilinear warping interpolates, never extrapolates); a constant source warps to that constant
+//! or the fill; a non-finite motion is refused.
 #![no_main]
 
 use std::sync::OnceLock;
@@ -39,12 +41,21 @@ fuzz_target!(|data: &[u8]| {
     match warper.warp_into(source.view(), &t, fill, out.view_mut()) {
         Ok(()) => {
             assert!(finite, "a non-finite motion was accepted");
+            let lo = source.iter().copied().fold(f32::INFINITY, f32::min);
+            let hi = source.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            // Weights sum to 1 up to rounding: a few ulps of the largest |value|.
+            let slack = 4.0 * f32::EPSILON * lo.abs().max(hi.abs());
             for v in out.iter() {
                 assert!(v.is_finite());
                 assert!(
-                    *v == fill || source.iter().any(|s| s == v),
-                    "warped value {v} is neither a source value nor the fill"
+                    *v == fill || (lo - slack..=hi + slack).contains(v),
+                    "warped value {v} is neither the fill nor within the source's [{lo}, {hi}]"
                 );
+            }
+            let constant = Array2::from_elem((r, a), 0.7f32);
+            warper.warp_into(constant.view(), &t, fill, out.view_mut()).expect("constant source");
+            for v in out.iter() {
+                assert!(*v == fill || (v - 0.7).abs() <= 4.0 * f32::EPSILON, "a constant source warped to {v}");
             }
         }
         Err(e) => assert!(!finite, "a finite motion was refused: {e}"),

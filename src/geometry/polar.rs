@@ -2,6 +2,10 @@
 //! non-uniform azimuth-bin centres (uniform in sin θ), Doppler-bin velocities, network padding
 //! and excluded sectors — with O(1) nearest-bin look-ups that invert the arcsine, and its JSON
 //! form. Built from a [`GeometrySpec`]; `SensorConfig::geometry` derives that spec from a sensor.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the centre tables have one entry per bin of a validated geometry (≥ 1 bin, checked by `from_spec`); the look-ups clamp to [0, n − 1]"
+)]
 
 use serde::{Deserialize, Serialize};
 

@@ -1,6 +1,10 @@
 //! [`SensorConfig`]: the physical chirp and array parameters of one FMCW MIMO radar and the FFT
 //! sizes and crops of its processing chain, the shipped `radelft` and `compact` presets, and
 //! the derivation of the [`PolarGeometry`] they produce ([`SensorConfig::geometry`]).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "channel indices are < virtual_channels() (the caller's contract, as for slice indexing); the arrays are validated by `validate`"
+)]
 
 use serde::{Deserialize, Serialize};
 

@@ -10,6 +10,10 @@
 //!    say over which set the two statistics are taken; we take the inliers the refit used (the
 //!    set whose fit they judge).
 //! 5. Rejected → the last accepted plane of an earlier frame; none → z = −1.8223 m.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "fixed-size point arrays ([f32; 4], 3×3 matrices) indexed with constants below their length"
+)]
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};

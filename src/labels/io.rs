@@ -36,14 +36,32 @@ pub fn read_lidar_scan(path: &Path) -> Result<LidarScan> {
         return Err(format_err(path, format!("the scan holds no points ({what}); a LiDAR scan needs at least one")));
     }
     let fields = if scan.has_intensity { 4 } else { 3 };
-    if let Some(i) = scan.points.iter().position(|p| !p[..fields].iter().all(|v| v.is_finite())) {
-        return Err(format_err(path, format!("point {i} has a non-finite field: {:?}", &scan.points[i][..fields])));
+    if let Some((i, p)) = scan.points.iter().enumerate().find(|(_, p)| !p.iter().take(fields).all(|v| v.is_finite())) {
+        return Err(format_err(path, format!("point {i} has a non-finite field: {:?}", &p.get(..fields).unwrap_or(p))));
     }
     Ok(scan)
 }
 
-/// Read a KITTI `.bin`: headerless little-endian float32, 4 per point.
+/// Most points a scan file may hold: 2^24 (16.8 M). The densest automotive LiDARs give a few
+/// hundred thousand points per sweep (a 128-beam sensor at 10 Hz ≈ 260 k; RaDelft's 64-beam
+/// Hesai ≈ 115 k), so a file declaring more is a corrupt header or the wrong file, and reading
+/// it would take gigabytes (16 B per point) before any check could fail.
+pub const MAX_SCAN_POINTS: usize = 1 << 24;
+
+fn too_many_points(path: &Path, points: u64) -> Error {
+    format_err(
+        path,
+        format!("{points} points, more than the {MAX_SCAN_POINTS} a LiDAR scan may hold (MAX_SCAN_POINTS)"),
+    )
+}
+
+/// Read a KITTI `.bin`: headerless little-endian float32, 4 per point. The file's size is
+/// checked against [`MAX_SCAN_POINTS`] before it is read.
 pub fn read_kitti_bin(path: &Path) -> Result<LidarScan> {
+    let len = std::fs::metadata(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?.len();
+    if len / 16 > MAX_SCAN_POINTS as u64 {
+        return Err(too_many_points(path, len / 16));
+    }
     let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
     if bytes.len() % 16 != 0 {
         return Err(format_err(
@@ -57,8 +75,11 @@ pub fn read_kitti_bin(path: &Path) -> Result<LidarScan> {
     let points = bytes
         .chunks_exact(16)
         .map(|c| {
-            let f = |k: usize| f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
-            [f(0), f(1), f(2), f(3)]
+            let mut p = [0f32; 4];
+            for (v, w) in p.iter_mut().zip(c.chunks_exact(4)) {
+                *v = w.try_into().map_or(f32::NAN, f32::from_le_bytes);
+            }
+            p
         })
         .collect();
     Ok(LidarScan { points, has_intensity: true })
@@ -73,14 +94,26 @@ pub fn read_npy_scan(path: &Path) -> Result<LidarScan> {
             format!("element type is {}, expected float32 (`<f4`) of shape (N, 3) or (N, 4)", header.dtype),
         ));
     }
+    if let Some(&rows) = header.shape.first() {
+        if rows > MAX_SCAN_POINTS {
+            return Err(too_many_points(path, rows as u64));
+        }
+    }
     let arr: ArrayD<f32> = npy::read(path)?;
     let shape = arr.shape().to_vec();
-    if shape.len() != 2 || !(shape[1] == 3 || shape[1] == 4) {
+    if !matches!(shape.as_slice(), [_, 3] | [_, 4]) {
         return Err(format_err(path, format!("expected shape (N, 3) or (N, 4), found {shape:?}")));
     }
-    let c = shape[1];
+    let c = shape.get(1).copied().unwrap_or(0);
     let flat: Vec<f32> = arr.iter().copied().collect();
-    let points = flat.chunks_exact(c).map(|r| [r[0], r[1], r[2], if c == 4 { r[3] } else { 0.0 }]).collect();
+    let points = flat
+        .chunks_exact(c)
+        .map(|r| {
+            let mut p = [0.0; 4];
+            p.iter_mut().zip(r).for_each(|(o, &v)| *o = v);
+            p
+        })
+        .collect();
     Ok(LidarScan { points, has_intensity: c == 4 })
 }
 
@@ -107,6 +140,38 @@ mod tests {
         std::fs::write(&p, nan).unwrap();
         assert!(read_lidar_scan(&p).unwrap_err().to_string().contains("point 0"));
         assert!(matches!(read_lidar_scan(&dir.path().join("missing.bin")), Err(Error::Io { .. })));
+    }
+
+    #[test]
+    fn oversized_scans_are_refused_before_reading() {
+        let dir = tempfile::tempdir().unwrap();
+        // A sparse file one point over the limit: refused from its size, nothing is read.
+        let p = dir.path().join("huge.bin");
+        let f = std::fs::File::create(&p).unwrap();
+        f.set_len(16 * (MAX_SCAN_POINTS as u64 + 1)).unwrap();
+        let e = read_lidar_scan(&p).unwrap_err().to_string();
+        assert!(e.contains("huge.bin") && e.contains("MAX_SCAN_POINTS"), "{e}");
+        // An .npy declaring too many rows: refused from its header.
+        let p = dir.path().join("huge.npy");
+        let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({}, 4), }}", MAX_SCAN_POINTS + 1);
+        while (header.len() + 11) % 64 != 0 {
+            header.push(' ');
+        }
+        header.push('\n');
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(header.as_bytes());
+        let data_offset = bytes.len() as u64;
+        std::fs::write(&p, bytes).unwrap();
+        // Sparse data of the declared size, so that the header's length check passes.
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&p)
+            .unwrap()
+            .set_len(data_offset + 16 * (MAX_SCAN_POINTS as u64 + 1))
+            .unwrap();
+        let e = read_lidar_scan(&p).unwrap_err().to_string();
+        assert!(e.contains("huge.npy") && e.contains("MAX_SCAN_POINTS"), "{e}");
     }
 
     #[test]

@@ -15,6 +15,10 @@
 //! frame ([`LabelProducts`]). The validity mask is the geometry's
 //! ([`ValidMask::from_geometry`]): padding is outside the (R, A) grid, excluded sectors are
 //! masked.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "per-column buffers sized by the geometry at construction; points are projected to clamped bins first"
+)]
 
 pub mod ground_plane;
 pub mod io;

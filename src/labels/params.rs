@@ -1,4 +1,5 @@
 //! [`LabelParams`]: every number of the LiDAR → first-return target pipeline (thesis §3.1.2).
+#![allow(clippy::indexing_slicing, reason = "ego-box bounds are [f64; 3] indexed by k < 3")]
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};

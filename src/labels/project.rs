@@ -1,5 +1,9 @@
 //! Relative-height filtering, polar projection, the binary obstacle map and the first return
 //! (thesis eqs. 3.2–3.9).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "bins come from the geometry's clamped look-ups, so they index its (R, A) buffers"
+)]
 
 use ndarray::Array2;
 

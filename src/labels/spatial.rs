@@ -1,5 +1,9 @@
 //! Radar-frame alignment and spatial filtering: extrinsic transform, field-of-view crop,
 //! ego-vehicle box removal. The same operations apply to the ground and the non-ground set.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the spatial hash's cell index is computed from clamped coordinates over the grid it allocated"
+)]
 
 use nalgebra::{Isometry3, Point3};
 

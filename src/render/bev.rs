@@ -15,6 +15,10 @@
 //! Layout follows ROS `nav_msgs/OccupancyGrid`: arrays are (height, width) = (ny, nx), row
 //! `iy` = 0 at `y_min`, column `ix` = 0 at `x_min`, x fastest. Cell (ix, iy) has its centre at
 //! (x_min + (ix + ½)·res, y_min + (iy + ½)·res).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the look-up table is built for the output raster it indexes (shape bounded by MAX_BEV_CELLS); polar indices come from it"
+)]
 
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};

@@ -2,6 +2,10 @@
 //!
 //! Both renderers work column by column: column θ of the output depends only on column θ of
 //! the input. Outputs are (R, A), range rows near to far, azimuth columns left to right.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "distributions and grids are shape-checked against each other on entry; the 16-column blocks are cut from that shape"
+)]
 
 use crate::error::{Error, Result};
 use crate::first_return::{FirstReturn, FirstReturnDistribution};

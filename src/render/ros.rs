@@ -10,6 +10,7 @@
 //! The grid lies in the frame named by `frame_id` (by default `"radar"`: the radar frame, x
 //! forward, y left) and is produced through a [`BevRenderer`], so the BEV ground-plane
 //! assumption applies (see [`crate::render::bev`]).
+#![allow(clippy::indexing_slicing, reason = "raster indices come from the raster's own dimensions")]
 
 use serde::{Deserialize, Serialize};
 

@@ -18,6 +18,10 @@
 //! Always no-hit and the column prior are `radar-ogm-baselines`' functions
 //! ([`always_no_hit`], [`fit_column_prior`], also registered there as estimators);
 //! [`three_times_median`] is a plain function here.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "maps and labels are checked against the first scene's geometry before any index (shape errors are typed)"
+)]
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -122,7 +122,7 @@ impl Args {
 
 fn median_ms(mut times: Vec<f64>) -> f64 {
     times.sort_by(f64::total_cmp);
-    times[times.len() / 2] * 1e3
+    times.get(times.len() / 2).map_or(f64::NAN, |t| t * 1e3)
 }
 
 /// Run the command.

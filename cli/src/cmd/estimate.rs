@@ -103,7 +103,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             // Image row 0 at the far x, column 0 at the left (+y): x up, left on the left.
             let img = image::RgbImage::from_fn(ny as u32, nx as u32, |px, py| {
                 let (iy, ix) = (ny - 1 - px as usize, nx - 1 - py as usize);
-                match grid.cells[[iy, ix]] {
+                match grid.cells.get([iy, ix]).copied().unwrap_or(CellState::Unknown) {
                     CellState::Free => image::Rgb([255, 255, 255]),
                     CellState::Occupied => image::Rgb([0, 0, 0]),
                     CellState::Unknown => image::Rgb([150, 150, 150]),

@@ -70,8 +70,8 @@ pub fn estimator_config(estimator: &str, config: Option<&std::path::Path>) -> an
     let value: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     if value.get("kind").is_some() {
-        let config: EstimatorConfig = serde_json::from_value(value)
-            .with_context(|| format!("parsing {} as an estimator config", path.display()))?;
+        let config: EstimatorConfig =
+            radar_ogm::json::from_value(value, &format!("{} (an estimator config)", path.display()))?;
         if config.kind != estimator {
             bail!("{} configures `{}`, but --estimator is `{}`", path.display(), config.kind, estimator);
         }

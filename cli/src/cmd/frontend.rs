@@ -69,8 +69,7 @@ pub(crate) fn load_sensor(spec: &str) -> anyhow::Result<SensorConfig> {
             let text = std::fs::read_to_string(path).with_context(|| {
                 format!("--sensor `{path}` is neither `radelft`, `compact` nor a readable JSON file")
             })?;
-            let cfg: SensorConfig =
-                serde_json::from_str(&text).with_context(|| format!("{path}: not a JSON SensorConfig"))?;
+            let cfg: SensorConfig = radar_ogm::json::from_str(&text, &format!("{path} (a SensorConfig)"))?;
             cfg.validate().with_context(|| format!("{path}: invalid sensor config"))?;
             Ok(cfg)
         }
@@ -179,7 +178,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut params = match &args.params {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str(&text).with_context(|| format!("{}: not a JSON FrontendParams", p.display()))?
+            radar_ogm::json::from_str(&text, &format!("{} (FrontendParams)", p.display()))?
         }
         None => FrontendParams::default(),
     };

@@ -73,7 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut params = match &args.params {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            serde_json::from_str::<PatchworkParams>(&text).with_context(|| format!("parsing {}", p.display()))?
+            radar_ogm::json::from_str::<PatchworkParams>(&text, &p.display().to_string())?
         }
         None => PatchworkParams::default(),
     };

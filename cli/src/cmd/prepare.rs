@@ -113,7 +113,7 @@ fn read_json<T: serde::de::DeserializeOwned + Default>(p: &Option<PathBuf>) -> a
     match p {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            Ok(serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))?)
+            Ok(radar_ogm::json::from_str(&text, &p.display().to_string())?)
         }
         None => Ok(T::default()),
     }
@@ -157,7 +157,10 @@ pub fn prepare_scene(
     let (mut times, mut poses, mut lidar_times, mut labels, mut entries) = (vec![], vec![], vec![], vec![], vec![]);
     for m in scene.frames() {
         bar.inc(1);
-        let sweep = &scene.sweeps()[m.lidar];
+        let sweep = scene
+            .sweeps()
+            .get(m.lidar)
+            .with_context(|| format!("frame {}: matched LiDAR sweep {} is not in the scene", m.frame, m.lidar))?;
         let points = match lidar::read_sweep(&sweep.path) {
             Ok(p) => p,
             Err(e) => {

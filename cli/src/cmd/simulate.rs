@@ -128,8 +128,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let any_labels = truth_labels || lidar_labels;
     let base: SimConfig = match &args.config {
         Some(p) => {
-            serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-                .with_context(|| format!("parsing {}", p.display()))?
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            radar_ogm::json::from_str(&text, &p.display().to_string())?
         }
         None => SimConfig::default(),
     };

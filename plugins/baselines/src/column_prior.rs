@@ -48,9 +48,10 @@ pub fn fit_column_prior(labels: &[&FirstReturn], geometry: &PolarGeometry) -> Re
     let mut out = Vec::with_capacity(a);
     for azimuth_bin in 0..a {
         column.clear();
-        column.extend(labels.iter().map(|f| f.bins()[azimuth_bin]));
+        // Every label has `a` columns (checked above); a column without labels is no-hit (r).
+        column.extend(labels.iter().filter_map(|f| f.bins().get(azimuth_bin).copied()));
         column.sort_unstable();
-        out.push(column[(column.len() - 1) / 2]);
+        out.push(column.get(column.len().saturating_sub(1) / 2).copied().unwrap_or(r));
     }
     Ok(FirstReturn::new(out, r)?)
 }
@@ -95,8 +96,12 @@ impl ColumnPrior {
     pub fn load(path: &Path, geometry: &PolarGeometry) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|source| radar_ogm::Error::Io { path: path.to_path_buf(), source })?;
-        let prior: ColumnPrior = serde_json::from_str(&text)
-            .map_err(|e| BaselinesError::model(path, format!("not a column-prior file: {e}")))?;
+        let prior: ColumnPrior = radar_ogm::json::from_str_field(&text).map_err(|(field, e)| {
+            BaselinesError::model(
+                path,
+                format!("not a column-prior file: {}: {e}", radar_ogm::json::describe("JSON", &field)),
+            )
+        })?;
         prior.check(path, geometry)?;
         Ok(prior)
     }

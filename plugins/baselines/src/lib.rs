@@ -27,9 +27,10 @@
 //!
 //! Errors: [`BaselinesError`], wrapping the core's.
 #![deny(missing_docs)]
-// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
-// targeted `allow` with the reason it cannot fail. Tests may unwrap.
-#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` or an
+// index that could panic needs a targeted `allow` with the reason it cannot fail (numeric kernels
+// carry a module-level `allow` stating the invariant that bounds their indices). Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing))]
 
 pub mod column_prior;
 pub mod error;

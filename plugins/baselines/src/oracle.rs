@@ -1,5 +1,9 @@
 //! `oracle`: **test / diagnostic only.** Answers each frame with its own label, looked up by
 //! timestamp, so that it runs through exactly the path every estimator takes (crate docs).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "labels and timestamps are checked to have equal lengths at construction; indices are from searches over them"
+)]
 
 use std::path::{Path, PathBuf};
 

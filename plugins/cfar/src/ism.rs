@@ -11,6 +11,7 @@
 //!
 //! A column without a detection (h = R) gets no evidence at all (log-odds 0 everywhere), so
 //! missed detections never accumulate into free space.
+#![allow(clippy::indexing_slicing, reason = "grids are shape-checked on entry; column indices are < A")]
 
 use ndarray::{ArrayView2, ArrayViewMut2};
 use rayon::prelude::*;

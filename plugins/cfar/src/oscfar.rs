@@ -37,6 +37,10 @@
 //! Every cell is a cell under test. Training cells outside the data are taken from a padded
 //! copy per [`EdgeMode`]: symmetric (the devkit's 2-D stage) or circular (the default along
 //! Doppler, a periodic axis). The padding may not exceed the data size (one reflection or wrap).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the window arithmetic is checked by `OsCfar2d::new` (checked_add/mul, rank < window size); the padded buffer is allocated for the map plus the window, so every window read is inside it"
+)]
 
 use ndarray::{Array2, ArrayView2, ArrayView3, ArrayViewMut2};
 use rayon::prelude::*;

@@ -2,6 +2,7 @@
 //! an AVX2 kernel with non-temporal stores, bit-identical to it), the branch-free polynomial
 //! atan2 of the TDMA vote (written so loops over it vectorise), and the run-time check that
 //! picks the AVX2 + FMA code paths.
+#![allow(clippy::indexing_slicing, reason = "element-wise kernels over slices of equal, caller-checked length")]
 
 use num_complex::Complex32;
 

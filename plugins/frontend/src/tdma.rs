@@ -4,6 +4,10 @@
 //! tests the hypotheses per range–Doppler cell with the plan's majority vote over the
 //! cumulative overlap-pair sums, then applies the winner's row of the plan's correction table
 //! (e^{−j·slot·Δφ}) to the ULA channels.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the hypothesis tables are built for the validated sensor's TX slots and Doppler size; indices are reduced modulo those sizes"
+)]
 
 use std::f64::consts::PI;
 

@@ -1,4 +1,8 @@
 //! Shared per-frame steps: cube checks and layout conversion, logits → distribution → grid.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "layout conversion of a cube checked against the geometry (`check_input`); the ranges are rows of its (R, D, A) shape"
+)]
 
 use ndarray::ArrayView2;
 use radar_ogm::render::polar::{render_hard_into_with, NoHit};
@@ -6,7 +10,9 @@ use radar_ogm::{Estimate, EstimatorInput, FirstReturnDistribution, PolarGeometry
 
 use crate::error::Result;
 
-/// Check the input cube (geometry, finite values) and the timestamp.
+/// Check the input cube (geometry; finite, non-negative linear magnitudes) and the timestamp.
+/// The models' normalisation takes log(1 + x), so a negative magnitude would give NaN or −∞
+/// inside the graph rather than an error naming the cell.
 pub(crate) fn check_input(name: &str, input: &EstimatorInput<'_>, geometry: &PolarGeometry) -> Result<()> {
     input.cube.check_geometry(geometry)?;
     if !input.timestamp.is_finite() {
@@ -24,6 +30,16 @@ pub(crate) fn check_input(name: &str, input: &EstimatorInput<'_>, geometry: &Pol
             what: format!("{name} input cube"),
             location: format!("(range {r}, doppler {}, azimuth {})", rest / a, rest % a),
             value: *v as f64,
+        }
+        .into());
+    }
+    if let Some((i, v)) = input.cube.as_slice().iter().enumerate().find(|(_, v)| **v < 0.0) {
+        let (r, rest) = (i / (d * a), i % (d * a));
+        return Err(radar_ogm::Error::InvalidValue {
+            what: format!("{name} input cube"),
+            location: format!("(range {r}, doppler {}, azimuth {})", rest / a, rest % a),
+            value: *v as f64,
+            requirement: "a linear magnitude must be ≥ 0".into(),
         }
         .into());
     }

@@ -19,9 +19,10 @@
 //! Errors: [`OnnxError`]; a missing runtime is [`OnnxError::RuntimeUnavailable`], naming
 //! `./scripts/setup-python.sh`. No call into `ort` can panic through this crate.
 #![deny(missing_docs)]
-// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
-// targeted `allow` with the reason it cannot fail. Tests may unwrap.
-#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` or an
+// index that could panic needs a targeted `allow` with the reason it cannot fail (numeric kernels
+// carry a module-level `allow` stating the invariant that bounds their indices). Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing))]
 
 mod common;
 pub mod error;

@@ -45,7 +45,7 @@ impl ModelKind {
     }
     /// Expected input and output shapes without the batch axis; `None` = any size (the
     /// feature channel count C, which the encoder fixes).
-    fn shapes(self, g: &PolarGeometry) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
+    pub fn shapes(self, g: &PolarGeometry) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
         let (r, d, a) = (g.range_bins(), g.doppler_bins(), g.azimuth_bins());
         match self {
             ModelKind::FirstReturn => (vec![Some(d), Some(r), Some(a)], vec![Some(a), Some(r + 1)]),
@@ -95,6 +95,11 @@ fn expected_text(dims: &[Option<usize>]) -> String {
     format!("[{}]", parts.join(", "))
 }
 
+/// Most elements a model's input or output may have at batch 1: [`radar_ogm::geometry::MAX_CELLS`]
+/// (1 GiB of f32). Only the feature channel count C is free in the contract; a model declaring a
+/// C that would exceed this is refused before its buffers are allocated.
+pub const MAX_TENSOR_ELEMENTS: usize = radar_ogm::geometry::MAX_CELLS;
+
 /// Check one outlet's name, element type and shape; return the concrete shape (batch 1).
 fn check_outlet(
     path: &Path,
@@ -104,10 +109,12 @@ fn check_outlet(
     expected: &[Option<usize>],
 ) -> Result<Vec<usize>> {
     let names: Vec<&str> = outlets.iter().map(|o| o.name()).collect();
-    if names != [name] {
+    let [outlet] = outlets else {
+        return Err(OnnxError::model(path, format!("{role}s are {names:?}, expected [\"{name}\"] (DESIGN.md §5)")));
+    };
+    if outlet.name() != name {
         return Err(OnnxError::model(path, format!("{role}s are {names:?}, expected [\"{name}\"] (DESIGN.md §5)")));
     }
-    let outlet = &outlets[0];
     let (ty, shape) = match outlet.dtype() {
         ort::value::ValueType::Tensor { ty, shape, .. } => (*ty, shape.to_vec()),
         other => return Err(OnnxError::model(path, format!("{role} `{name}` is {other:?}, expected an f32 tensor"))),
@@ -115,24 +122,91 @@ fn check_outlet(
     if ty != ort::value::TensorElementType::Float32 {
         return Err(OnnxError::model(path, format!("{role} `{name}` has element type {ty:?}, expected f32")));
     }
+    check_shape(path, role, name, &shape, expected)
+}
+
+/// Check the shape an ONNX model declares for one input or output against the contract's
+/// `expected` dimensions (without the batch axis; `None` = any positive size): the batch axis
+/// must be dynamic (negative) or 1, every other dimension must match, and the element count at
+/// batch 1 must not exceed [`MAX_TENSOR_ELEMENTS`]. Returns the concrete shape at batch 1.
+pub fn check_shape(
+    path: &Path,
+    role: &str,
+    name: &str,
+    shape: &[i64],
+    expected: &[Option<usize>],
+) -> Result<Vec<usize>> {
     let mismatch = || {
         OnnxError::model(
             path,
-            format!("{role} `{name}` has shape {}, expected {}", dims_text(&shape), expected_text(expected)),
+            format!("{role} `{name}` has shape {}, expected {}", dims_text(shape), expected_text(expected)),
         )
     };
-    if shape.len() != expected.len() + 1 || !(shape[0] < 0 || shape[0] == 1) {
+    let Some((&batch, rest)) = shape.split_first() else { return Err(mismatch()) };
+    if rest.len() != expected.len() || !(batch < 0 || batch == 1) {
         return Err(mismatch());
     }
     let mut out = vec![1usize];
-    for (&got, want) in shape[1..].iter().zip(expected) {
-        match (got, want) {
-            (g, Some(w)) if g == *w as i64 => out.push(*w),
-            (g, None) if g > 0 => out.push(g as usize),
+    let mut elements = 1usize;
+    for (&got, want) in rest.iter().zip(expected) {
+        let dim = match (got, want) {
+            (g, Some(w)) if u64::try_from(g).ok() == Some(*w as u64) => *w,
+            (g, None) if g > 0 => usize::try_from(g).map_err(|_| mismatch())?,
             _ => return Err(mismatch()),
-        }
+        };
+        elements = elements.checked_mul(dim).filter(|&n| n <= MAX_TENSOR_ELEMENTS).ok_or_else(|| {
+            OnnxError::model(
+                path,
+                format!(
+                    "{role} `{name}` has shape {}: more than {MAX_TENSOR_ELEMENTS} elements (MAX_TENSOR_ELEMENTS)",
+                    dims_text(shape)
+                ),
+            )
+        })?;
+        out.push(dim);
     }
     Ok(out)
+}
+
+/// Check a model's `radar_ogm.*` metadata (DESIGN.md §5) through `meta`, a key → value lookup
+/// (ONNX Runtime's custom metadata in [`OnnxModel::load`]): `radar_ogm.kind` = `kind`,
+/// `radar_ogm.version` = [`FORMAT_VERSION`], `radar_ogm.variant` present, `radar_ogm.geometry`
+/// a JSON [`PolarGeometry`] equal to `geometry`. Returns the variant.
+pub fn check_metadata(
+    path: &Path,
+    kind: ModelKind,
+    geometry: &PolarGeometry,
+    meta: impl Fn(&str) -> Result<Option<String>>,
+) -> Result<String> {
+    let get = |key: &str| -> Result<String> {
+        meta(key)?.ok_or_else(|| OnnxError::model(path, format!("metadata key `{key}` is missing")))
+    };
+    let found_kind = get("radar_ogm.kind")?;
+    if found_kind != kind.as_str() {
+        return Err(OnnxError::model(
+            path,
+            format!("radar_ogm.kind is `{}`, this estimator needs `{}`", found_kind.escape_debug(), kind.as_str()),
+        ));
+    }
+    let version = get("radar_ogm.version")?;
+    if version != FORMAT_VERSION {
+        return Err(OnnxError::model(
+            path,
+            format!("radar_ogm.version is `{}`, this crate reads `{FORMAT_VERSION}`", version.escape_debug()),
+        ));
+    }
+    let variant = get("radar_ogm.variant")?;
+    let geometry_json = get("radar_ogm.geometry")?;
+    let model_geometry: PolarGeometry = radar_ogm::json::from_str(&geometry_json, "radar_ogm.geometry")
+        .map_err(|e| OnnxError::model(path, format!("not a PolarGeometry: {e}")))?;
+    if model_geometry.spec() != geometry.spec() {
+        return Err(OnnxError::GeometryMismatch {
+            path: path.to_path_buf(),
+            model: describe_geometry(&model_geometry),
+            estimator: describe_geometry(geometry),
+        });
+    }
+    Ok(variant)
 }
 
 impl OnnxModel {
@@ -147,36 +221,11 @@ impl OnnxModel {
             Err(e) => return Err(OnnxError::model(path, format!("cannot read: {e}"))),
         }
         let session = options.open(path)?;
-        let meta = |key: &str| -> Result<String> {
-            let m =
+        let variant = {
+            let metadata =
                 session.metadata().map_err(|e| OnnxError::model(path, format!("cannot read ONNX metadata: {e}")))?;
-            m.custom(key).ok_or_else(|| OnnxError::model(path, format!("metadata key `{key}` is missing")))
+            check_metadata(path, kind, geometry, |key| Ok(metadata.custom(key)))?
         };
-        let found_kind = meta("radar_ogm.kind")?;
-        if found_kind != kind.as_str() {
-            return Err(OnnxError::model(
-                path,
-                format!("radar_ogm.kind is `{found_kind}`, this estimator needs `{}`", kind.as_str()),
-            ));
-        }
-        let version = meta("radar_ogm.version")?;
-        if version != FORMAT_VERSION {
-            return Err(OnnxError::model(
-                path,
-                format!("radar_ogm.version is `{version}`, this crate reads `{FORMAT_VERSION}`"),
-            ));
-        }
-        let variant = meta("radar_ogm.variant")?;
-        let geometry_json = meta("radar_ogm.geometry")?;
-        let model_geometry: PolarGeometry = serde_json::from_str(&geometry_json)
-            .map_err(|e| OnnxError::model(path, format!("radar_ogm.geometry is not a PolarGeometry: {e}")))?;
-        if model_geometry.spec() != geometry.spec() {
-            return Err(OnnxError::GeometryMismatch {
-                path: path.to_path_buf(),
-                model: describe_geometry(&model_geometry),
-                estimator: describe_geometry(geometry),
-            });
-        }
         let (input_name, output_name) = kind.names();
         let (input_dims, output_dims) = kind.shapes(geometry);
         let input_shape = check_outlet(path, "input", session.inputs(), input_name, &input_dims)?;
@@ -237,6 +286,7 @@ impl OnnxModel {
             let tensor =
                 ort::value::TensorRef::from_array_view((shape.clone(), input)).map_err(|e| fail(e.to_string()))?;
             let outputs = session.run(ort::inputs![tensor]).map_err(|e| fail(e.to_string()))?;
+            #[allow(clippy::indexing_slicing, reason = "`load` checked that the session has exactly one output")]
             let (got_shape, data) = outputs[0].try_extract_tensor::<f32>().map_err(|e| fail(e.to_string()))?;
             let want: Vec<i64> = output_shape.iter().map(|&v| v as i64).collect();
             if got_shape.to_vec() != want || data.len() != output.len() {
@@ -255,5 +305,71 @@ impl OnnxModel {
             .into());
         }
         Ok(&self.output)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p() -> &'static Path {
+        Path::new("m.onnx")
+    }
+
+    #[test]
+    fn shapes_follow_the_contract() {
+        let g = PolarGeometry::compact();
+        let (r, d, a) = (g.range_bins() as i64, g.doppler_bins() as i64, g.azimuth_bins() as i64);
+        let (inp, out) = ModelKind::TemporalEncoder.shapes(&g);
+        assert_eq!(
+            check_shape(p(), "input", "radar_cube", &[-1, d, r, a], &inp).unwrap(),
+            [1, d as usize, r as usize, a as usize]
+        );
+        assert_eq!(check_shape(p(), "input", "radar_cube", &[1, d, r, a], &inp).unwrap()[0], 1);
+        assert_eq!(check_shape(p(), "output", "features", &[-1, 24, r, a], &out).unwrap()[1], 24);
+        for bad in
+            [vec![2, d, r, a], vec![-1, d, r], vec![-1, d, r, a, 1], vec![-1, d + 1, r, a], vec![-1, -1, r, a], vec![]]
+        {
+            let e = check_shape(p(), "input", "radar_cube", &bad, &inp).unwrap_err().to_string();
+            assert!(e.contains("m.onnx") && e.contains("radar_cube"), "{bad:?}: {e}");
+        }
+        // The free channel count may not make the buffer unbounded (nor overflow).
+        for c in [i64::MAX, 1 << 40, (MAX_TENSOR_ELEMENTS as i64 / (r * a)) + 1] {
+            let e = check_shape(p(), "output", "features", &[-1, c, r, a], &out).unwrap_err().to_string();
+            assert!(e.contains("MAX_TENSOR_ELEMENTS"), "{c}: {e}");
+        }
+        assert!(check_shape(p(), "output", "features", &[-1, 0, r, a], &out).is_err());
+    }
+
+    #[test]
+    fn metadata_checks_name_the_key() {
+        let g = PolarGeometry::compact();
+        let good = |key: &str| -> Option<String> {
+            match key {
+                "radar_ogm.kind" => Some("first_return".into()),
+                "radar_ogm.version" => Some(FORMAT_VERSION.into()),
+                "radar_ogm.variant" => Some("dse".into()),
+                "radar_ogm.geometry" => Some(serde_json::to_string(&g).unwrap()),
+                _ => None,
+            }
+        };
+        assert_eq!(check_metadata(p(), ModelKind::FirstReturn, &g, |k| Ok(good(k))).unwrap(), "dse");
+        let e = check_metadata(p(), ModelKind::PolarNet, &g, |k| Ok(good(k))).unwrap_err().to_string();
+        assert!(e.contains("radar_ogm.kind is `first_return`"), "{e}");
+        for missing in ["radar_ogm.kind", "radar_ogm.version", "radar_ogm.variant", "radar_ogm.geometry"] {
+            let e = check_metadata(p(), ModelKind::FirstReturn, &g, |k| Ok(if k == missing { None } else { good(k) }))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&format!("`{missing}` is missing")), "{e}");
+        }
+        let e = check_metadata(p(), ModelKind::FirstReturn, &g, |k| {
+            Ok(if k == "radar_ogm.geometry" { Some(r#"{"name": "x", "range_bins": "many"}"#.into()) } else { good(k) })
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("radar_ogm.geometry, field range_bins"), "{e}");
+        let radelft = PolarGeometry::radelft();
+        let e = check_metadata(p(), ModelKind::FirstReturn, &radelft, |k| Ok(good(k))).unwrap_err();
+        assert!(matches!(e, OnnxError::GeometryMismatch { .. }), "{e}");
     }
 }

@@ -14,6 +14,10 @@
 //! **History.** [`reset`](OccupancyEstimator::reset) clears the cache. A time step larger than
 //! `max_gap_s`, or time going backwards, clears it too, with a `log::warn!`, and the frame
 //! starts a new warm-up.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "model shapes were checked by `check_shape` at load (4 and 5 axes), and the head-input buffer holds FRAMES slots of the cached feature length"
+)]
 
 use std::collections::VecDeque;
 use std::path::PathBuf;

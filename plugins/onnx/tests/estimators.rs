@@ -286,6 +286,8 @@ fn bad_frames_are_typed_errors_and_the_estimator_recovers() {
     let good = parity_cube(dir, "first_return", &g);
     let mut nan = good.clone();
     nan.as_slice_mut()[17] = f32::NAN;
+    let mut negative = good.clone();
+    negative.as_slice_mut()[17] = -0.5;
     let mut bigger_spec = g.spec().clone();
     bigger_spec.range_bins += 1;
     let wrong = RdaCube::zeros(&PolarGeometry::from_spec(bigger_spec).unwrap());
@@ -307,6 +309,9 @@ fn bad_frames_are_typed_errors_and_the_estimator_recovers() {
         assert!(matches!(e, radar_ogm::Error::Shape { .. }), "{}: {e}", est.name());
         let e = est.estimate(&EstimatorInput::new(&good, f64::NAN)).unwrap_err();
         assert!(matches!(e, radar_ogm::Error::NonFinite { .. }), "{}: {e}", est.name());
+        let e = est.estimate(&EstimatorInput::new(&negative, 0.0)).unwrap_err();
+        assert!(matches!(e, radar_ogm::Error::InvalidValue { .. }), "{}: {e}", est.name());
+        assert!(e.to_string().contains("range 0, doppler 1, azimuth 7") && e.to_string().contains("-0.5"), "{e}");
         // Usable on the next good frame, and unaffected by the bad ones.
         assert_eq!(est.estimate(&EstimatorInput::new(&good, 0.0)).unwrap(), reference, "{}", est.name());
     }

@@ -5,6 +5,7 @@
 //! patches it judged ground-like, and after every sweep sets the per-ring thresholds from it:
 //! elevation m + 3σ (ring 0, which also re-estimates the sensor height as −m) or m + 2σ, and
 //! flatness m + σ. These carry over from sweep to sweep — the only state Patchwork++ keeps.
+#![allow(clippy::indexing_slicing, reason = "per-zone tables are sized by the validated zone layout (4 zones)")]
 
 use super::params::PatchworkParams;
 

@@ -3,6 +3,10 @@
 //! Four zones with starts m₀, (7m₀+M)/8, (3m₀+M)/4, (m₀+M)/2 and outer edge M; each zone has
 //! its own ring and sector counts. Patches are numbered in processing order
 //! (zone → ring → sector), so a counting sort by patch id gives the traversal order.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "zone/ring/sector indices come from clamped divisions over the validated concentric zone model, whose tables are allocated for them"
+)]
 
 use std::f64::consts::PI;
 

@@ -44,9 +44,10 @@
 //! does when fed a sequence.
 
 #![deny(missing_docs)]
-// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` needs a
-// targeted `allow` with the reason it cannot fail. Tests may unwrap.
-#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+// Library code returns typed errors instead of panicking (issue 16): an `unwrap`/`expect` or an
+// index that could panic needs a targeted `allow` with the reason it cannot fail (numeric kernels
+// carry a module-level `allow` stating the invariant that bounds their indices). Tests may unwrap.
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing))]
 
 pub mod adaptive;
 pub mod czm;
@@ -121,6 +122,11 @@ pub struct Patchwork {
     report: PatchworkReport,
 }
 
+#[allow(
+    clippy::indexing_slicing,
+    reason = "bin, patch and point indices come from the segmenter's own tables, allocated for the validated \
+              zone model and for the cloud being segmented (the mask is resized to it first)"
+)]
 impl Patchwork {
     /// Build a segmenter; the parameters are validated here.
     pub fn new(params: PatchworkParams, mode: PatchworkMode) -> Result<Self> {
@@ -191,8 +197,8 @@ impl Patchwork {
     /// coordinates (or intensity, when used) are an error naming the first offending point.
     pub fn segment_into(&mut self, points: &[[f32; 4]], has_intensity: bool, mask: &mut Vec<bool>) -> Result<()> {
         let fields = if has_intensity { 4 } else { 3 };
-        if let Some(i) = points.iter().position(|p| !p[..fields].iter().all(|v| v.is_finite())) {
-            let value = points[i][..fields].iter().copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN);
+        if let Some((i, p)) = points.iter().enumerate().find(|(_, p)| !p.iter().take(fields).all(|v| v.is_finite())) {
+            let value = p.iter().take(fields).copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN);
             return Err(Error::NonFinite {
                 what: "LiDAR point given to Patchwork++".into(),
                 location: format!("point {i}"),
@@ -403,9 +409,12 @@ fn z_key(z: f32) -> u32 {
     }
 }
 
+/// Set `mask[i]` for every index (point indices of the cloud the mask was sized for).
 fn mark(mask: &mut [bool], indices: &[u32]) {
     for &i in indices {
-        mask[i as usize] = true;
+        if let Some(m) = mask.get_mut(i as usize) {
+            *m = true;
+        }
     }
 }
 

@@ -4,6 +4,10 @@
 //! covariance (divisor n − 1) cast to float, the 3×3 symmetric eigenproblem solved
 //! (nalgebra's `SymmetricEigen`), eigenvalues clamped to ≥ 0 and sorted descending, the normal
 //! the eigenvector of the smallest one flipped to n_z ≥ 0, mean and normal kept in float.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "fixed-size vectors and 3×3 covariance matrices indexed with constants; point indices come from the bin's own list"
+)]
 
 use nalgebra::{Matrix3, SymmetricEigen};
 

@@ -99,10 +99,12 @@ pub fn read_adc_raw(path: &Path, sensor: &SensorConfig) -> Result<AdcFrame, Rade
     if bytes.len() as u64 != expected_bytes {
         return Err(wrong_length(bytes.len() as u64));
     }
+    let word = |w: &[u8]| w.try_into().map_or(f32::NAN, f32::from_le_bytes);
     let values: Vec<Complex32> = bytes
         .chunks_exact(8)
         .map(|c| {
-            Complex32::new(f32::from_le_bytes([c[0], c[1], c[2], c[3]]), f32::from_le_bytes([c[4], c[5], c[6], c[7]]))
+            let (re, im) = c.split_at(4);
+            Complex32::new(word(re), word(im))
         })
         .collect();
     let array = Array3::from_shape_vec((n, l, v), values)
@@ -111,11 +113,13 @@ pub fn read_adc_raw(path: &Path, sensor: &SensorConfig) -> Result<AdcFrame, Rade
 }
 
 fn finish_frame(path: &Path, array: Array3<Complex32>) -> Result<AdcFrame, RadelftError> {
-    if let Some(((n, l, v), x)) = array.indexed_iter().find(|(_, x)| !(x.re.is_finite() && x.im.is_finite())) {
-        return Err(RadelftError::NonFiniteSample {
-            path: path.to_path_buf(),
-            location: format!("(sample {n}, loop {l}, channel {v})"),
-            value: if x.re.is_finite() { x.im } else { x.re },
+    if let Some(((n, l, v), x)) = array.indexed_iter().find(|(_, x)| !radar_ogm::adc::sample_in_range(**x)) {
+        let (path, location) = (path.to_path_buf(), format!("(sample {n}, loop {l}, channel {v})"));
+        return Err(if !(x.re.is_finite() && x.im.is_finite()) {
+            RadelftError::NonFiniteSample { path, location, value: if x.re.is_finite() { x.im } else { x.re } }
+        } else {
+            let value = if x.re.abs() > radar_ogm::adc::MAX_ADC_SAMPLE { x.re } else { x.im };
+            RadelftError::SampleOutOfRange { path, location, value }
         });
     }
     Ok(AdcFrame { data: array })

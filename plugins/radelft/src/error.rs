@@ -68,6 +68,17 @@ pub enum RadelftError {
         /// Number of data bytes present.
         found_bytes: u64,
     },
+    /// A sample in a file is finite but beyond `radar_ogm::adc::MAX_ADC_SAMPLE` (corrupt data:
+    /// ADCs give at most 2^23 counts, and the chain's output would overflow f32).
+    #[error("{path}: ADC sample {value} at {location} is beyond ±{max:e} (MAX_ADC_SAMPLE); corrupt data?", max = radar_ogm::adc::MAX_ADC_SAMPLE)]
+    SampleOutOfRange {
+        /// The file.
+        path: PathBuf,
+        /// (sample, loop, channel) of the first offender.
+        location: String,
+        /// The offending value.
+        value: f32,
+    },
     /// A sample in a file is NaN or infinite.
     #[error("{path}: non-finite ADC sample {value} at {location}")]
     NonFiniteSample {

@@ -50,6 +50,9 @@ pub struct LidarSweepFile {
     pub dropped_non_finite: usize,
 }
 
+/// Largest field of a structured record accepted, bytes.
+const MAX_FIELD_BYTES: usize = 1 << 16;
+
 fn lidar_err(path: &Path, reason: impl Into<String>) -> RadelftError {
     RadelftError::Lidar { path: path.to_path_buf(), reason: reason.into() }
 }
@@ -64,17 +67,23 @@ struct Scalar {
 
 impl Scalar {
     fn parse(descr: &str) -> Option<Scalar> {
-        let b = descr.as_bytes();
-        if b.len() < 2 {
+        if descr.len() < 2 {
             return None;
         }
-        let (order, rest) = match b[0] {
-            b'<' | b'=' | b'|' => (false, &descr[1..]),
-            b'>' => (true, &descr[1..]),
+        // `get` rather than slicing: the header is lossy UTF-8 from the file, so a byte offset
+        // may fall inside a multi-byte character (then the descr is simply not a type we know).
+        let (order, rest) = match descr.as_bytes().first()? {
+            b'<' | b'=' | b'|' => (false, descr.get(1..)?),
+            b'>' => (true, descr.get(1..)?),
             _ => (false, descr),
         };
         let kind = *rest.as_bytes().first()?;
-        let size: usize = rest[1..].parse().ok()?;
+        let size: usize = rest.get(1..)?.parse().ok()?;
+        // numpy's largest scalar is 16 bytes; a padding field (`|V…`) may be larger, but not
+        // beyond a sane record (this also keeps the record-size sum from overflowing).
+        if size == 0 || size > MAX_FIELD_BYTES {
+            return None;
+        }
         Some(Scalar { kind, size, big: order })
     }
 
@@ -82,11 +91,19 @@ impl Scalar {
         matches!((self.kind, self.size), (b'f', 2 | 4 | 8) | (b'i' | b'u', 1 | 2 | 4 | 8))
     }
 
+    /// The value at the start of `bytes`; NaN for a non-numeric type or too few bytes (callers
+    /// check the data length first, so that only happens on a bug, and a NaN point is dropped).
     fn read(&self, bytes: &[u8]) -> f64 {
+        if !self.numeric() {
+            return f64::NAN;
+        }
+        // numeric() ⇒ size ≤ 8: the value fills the low bytes of a little-endian u64 buffer.
+        let Some(src) = bytes.get(..self.size) else { return f64::NAN };
         let mut buf = [0u8; 8];
-        buf[..self.size].copy_from_slice(&bytes[..self.size]);
         if self.big {
-            buf[..self.size].reverse();
+            buf.iter_mut().zip(src.iter().rev()).for_each(|(o, &b)| *o = b);
+        } else {
+            buf.iter_mut().zip(src).for_each(|(o, &b)| *o = b);
         }
         match (self.kind, self.size) {
             (b'f', 2) => half_to_f64(u16::from_le_bytes([buf[0], buf[1]])),
@@ -118,7 +135,7 @@ fn half_to_f64(h: u16) -> f64 {
 fn dict_value<'a>(text: &'a str, key: &str) -> Option<&'a str> {
     let q = format!("'{key}'");
     let start = text.find(&q)? + q.len();
-    Some(text[start..].trim_start().strip_prefix(':')?.trim_start())
+    Some(text.get(start..)?.trim_start().strip_prefix(':')?.trim_start())
 }
 
 /// Split `[('x', '<f4'), ('y', '<f4')]` into (name, descr) pairs; `None` on nested shapes.
@@ -126,17 +143,17 @@ fn parse_fields(list: &str) -> Option<Vec<(String, String)>> {
     let inner = list.trim().strip_prefix('[')?;
     let end = inner.find(']')?;
     let mut out = Vec::new();
-    for part in inner[..end].split(')') {
+    for part in inner.get(..end)?.split(')') {
         let part = part.trim().trim_start_matches(',').trim();
         if part.is_empty() {
             continue;
         }
         let tuple = part.strip_prefix('(')?;
         let items: Vec<&str> = tuple.split(',').map(|s| s.trim().trim_matches('\'').trim_matches('"')).collect();
-        if items.len() != 2 {
+        let [name, ty] = items[..] else {
             return None; // a sub-array field ('x', '<f4', (3,)) or something else
-        }
-        out.push((items[0].to_string(), items[1].to_string()));
+        };
+        out.push((name.to_string(), ty.to_string()));
     }
     Some(out)
 }
@@ -151,19 +168,21 @@ pub fn read_sweep(path: &Path) -> Result<LidarSweepFile, RadelftError> {
 
 /// [`read_sweep`] on bytes in memory; `path` names the file in errors.
 pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftError> {
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+    let Some([b'\x93', b'N', b'U', b'M', b'P', b'Y', version, _, rest @ ..]) = bytes.get(..) else {
         return Err(lidar_err(path, "not an npy file (no `\\x93NUMPY` magic)"));
-    }
-    let (len, offset) = match bytes[6] {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10usize),
-        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
-        v => return Err(lidar_err(path, format!("npy version {v} is not supported (1, 2 or 3)"))),
+    };
+    let (len, offset) = match (version, rest) {
+        (1, [a, b, ..]) => (u16::from_le_bytes([*a, *b]) as usize, 10usize),
+        (2 | 3, [a, b, c, d, ..]) => (u32::from_le_bytes([*a, *b, *c, *d]) as usize, 12),
+        (1..=3, _) => return Err(lidar_err(path, "npy header is truncated")),
+        (v, _) => return Err(lidar_err(path, format!("npy version {v} is not supported (1, 2 or 3)"))),
     };
     let data_start = offset
         .checked_add(len)
         .filter(|&e| e <= bytes.len())
         .ok_or_else(|| lidar_err(path, "npy header is truncated"))?;
-    let header = String::from_utf8_lossy(&bytes[offset..data_start]).to_string();
+    let (head, data) = bytes.split_at(data_start);
+    let header = String::from_utf8_lossy(head.get(offset..).unwrap_or_default()).to_string();
     let descr =
         dict_value(&header, "descr").ok_or_else(|| lidar_err(path, format!("npy header without `descr`: {header}")))?;
     let fortran = dict_value(&header, "fortran_order").is_some_and(|v| v.starts_with("True"));
@@ -177,12 +196,11 @@ pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftE
         .map(|s| s.parse::<usize>())
         .collect::<Result<_, _>>()
         .map_err(|_| lidar_err(path, format!("bad npy shape `{shape_text}`")))?;
-    let data = &bytes[data_start..];
     let shape_str = format!("{shape:?}");
     let mut points = Vec::new();
     let mut dropped = 0usize;
     let mut push = |p: [f64; 4]| {
-        if p[..3].iter().all(|v| v.is_finite()) {
+        if p.iter().take(3).all(|v| v.is_finite()) {
             points.push([p[0] as f32, p[1] as f32, p[2] as f32, if p[3].is_finite() { p[3] as f32 } else { 0.0 }]);
         } else {
             dropped += 1;
@@ -199,7 +217,8 @@ pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftE
             let s = Scalar::parse(d)
                 .ok_or_else(|| lidar_err(path, format!("field `{name}` has unsupported type `{d}`")))?;
             layout.push((name.clone(), s, at));
-            at += s.size;
+            // ≤ MAX_FIELD_BYTES per field, and the field count is bounded by the header length.
+            at = at.saturating_add(s.size);
         }
         let item = at;
         let find = |names: &[&str]| {
@@ -213,18 +232,18 @@ pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftE
             ));
         };
         let intensity = find(&["intensity", "i", "reflectivity", "intensities"]);
-        let n: usize = shape.iter().product();
+        let n = shape.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d));
         if shape.len() > 1 && shape.iter().filter(|&&s| s != 1).count() > 1 {
             return Err(lidar_err(path, format!("structured sweep of shape {shape_str}; expected (N,)")));
         }
-        if data.len() < n * item {
-            return Err(lidar_err(
+        let records = n.and_then(|n| n.checked_mul(item)).and_then(|b| data.get(..b)).ok_or_else(|| {
+            lidar_err(
                 path,
-                format!("truncated: {} data bytes for {n} records of {item} bytes", data.len()),
-            ));
-        }
-        for rec in data[..n * item].chunks_exact(item.max(1)) {
-            let v = |(s, o): (Scalar, usize)| s.read(&rec[o..]);
+                format!("truncated: {} data bytes for shape {shape_str} of {item}-byte records", data.len()),
+            )
+        })?;
+        for rec in records.chunks_exact(item.max(1)) {
+            let v = |(s, o): (Scalar, usize)| rec.get(o..).map_or(f64::NAN, |b| s.read(b));
             push([v(x), v(y), v(z), intensity.map_or(0.0, v)]);
         }
     } else {
@@ -236,25 +255,24 @@ pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftE
                 format!("plain sweep of dtype `{d}`; expected float32/float64 (N, ≥3) or a structured array"),
             )
         })?;
-        let [n, k] = shape[..] else {
+        let &[n, k] = shape.as_slice() else {
             return Err(lidar_err(path, format!("plain sweep of shape {shape_str}; expected (N, k) with k ≥ 3")));
         };
         if k < 3 {
             return Err(lidar_err(path, format!("plain sweep of shape {shape_str}; expected (N, k) with k ≥ 3")));
         }
-        if data.len() < n * k * s.size {
+        let needed = n.checked_mul(k).and_then(|e| e.checked_mul(s.size));
+        if needed.is_none_or(|b| data.len() < b) {
+            let needed = needed.map_or("more than 2^64".into(), |b| b.to_string());
             return Err(lidar_err(
                 path,
-                format!(
-                    "truncated: {} data bytes for shape {shape_str} of `{d}` ({} needed)",
-                    data.len(),
-                    n * k * s.size
-                ),
+                format!("truncated: {} data bytes for shape {shape_str} of `{d}` ({needed} needed)", data.len()),
             ));
         }
+        // In bounds: e < n·k and n·k·size ≤ data.len() (checked above, without overflow).
         let at = |i: usize, j: usize| {
             let e = if fortran { i + n * j } else { i * k + j };
-            s.read(&data[e * s.size..])
+            data.get(e * s.size..).map_or(f64::NAN, |b| s.read(b))
         };
         for i in 0..n {
             push([at(i, 0), at(i, 1), at(i, 2), if k > 3 { at(i, 3) } else { 0.0 }]);
@@ -266,6 +284,8 @@ pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftE
 /// Write a plain (N, 4) little-endian float32 sweep (x, y, z, intensity), C order: what
 /// [`read_sweep`] reads and what the devkit's unstructured conversion holds.
 pub fn write_sweep_plain(path: &Path, points: &[[f32; 4]]) -> Result<(), RadelftError> {
-    let arr = ndarray::Array2::from_shape_fn((points.len(), 4), |(i, j)| points[i][j]);
+    let flat: Vec<f32> = points.iter().flatten().copied().collect();
+    let arr = ndarray::Array2::from_shape_vec((points.len(), 4), flat)
+        .map_err(|e| lidar_err(path, format!("internal: sweep array: {e}")))?;
     Ok(radar_ogm::npy::write(path, &arr)?)
 }

@@ -67,7 +67,7 @@ pub fn parse_mat(path: &Path, bytes: &[u8]) -> Result<MatFile, RadelftError> {
         return Err(RadelftError::MatV73 { path: p(), found: "the HDF5 signature".into() });
     }
     let text_len = bytes.len().min(116);
-    let text = String::from_utf8_lossy(&bytes[..text_len]);
+    let text = String::from_utf8_lossy(bytes.get(..text_len).unwrap_or_default());
     if text.starts_with("MATLAB 7.3 MAT-file") {
         return Err(RadelftError::MatV73 { path: p(), found: format!("header text `{}`", text.trim_end()) });
     }
@@ -87,7 +87,7 @@ pub fn parse_mat(path: &Path, bytes: &[u8]) -> Result<MatFile, RadelftError> {
             reason: format!("{} bytes, shorter than the 128-byte MAT header", bytes.len()),
         });
     }
-    let little = match &bytes[126..128] {
+    let little = match bytes.get(126..128).unwrap_or_default() {
         b"IM" => true,
         b"MI" => false,
         other => {
@@ -103,8 +103,9 @@ pub fn parse_mat(path: &Path, bytes: &[u8]) -> Result<MatFile, RadelftError> {
 
 /// Check that every top-level element fits in the file and is a matrix or compressed element.
 fn walk_elements(path: &Path, bytes: &[u8], little: bool) -> Result<(), RadelftError> {
+    // Only called with at + 8 ≤ bytes.len() (checked in the loop); 0 otherwise.
     let word = |at: usize| {
-        let w = [bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]];
+        let w: [u8; 4] = bytes.get(at..at + 4).and_then(|w| w.try_into().ok()).unwrap_or_default();
         if little {
             u32::from_le_bytes(w)
         } else {
@@ -258,11 +259,15 @@ fn check_len(path: &Path, a: &Array, len: usize, expected: usize) -> Result<(), 
 
 /// Copy a column-major [R, D, A] slice into a row-major (R, D, A) slice (lengths checked by the caller).
 fn transpose_rda<T: Copy, U>(src: &[T], (r, d, a): (usize, usize, usize), dst: &mut [U], f: impl Fn(T) -> U) {
-    for ia in 0..a {
-        for id in 0..d {
-            let col = &src[r * (id + d * ia)..r * (id + d * ia) + r];
-            for (ir, &v) in col.iter().enumerate() {
-                dst[(ir * d + id) * a + ia] = f(v);
+    if r == 0 || d == 0 {
+        return;
+    }
+    // Column c = id + D·ia of the MATLAB array is src[c·R .. (c+1)·R].
+    for (c, col) in src.chunks_exact(r).enumerate().take(d * a) {
+        let (id, ia) = (c % d, c / d);
+        for (ir, &v) in col.iter().enumerate() {
+            if let Some(o) = dst.get_mut((ir * d + id) * a + ia) {
+                *o = f(v);
             }
         }
     }
@@ -291,13 +296,12 @@ pub fn read_pow_into(path: &Path, geometry: &PolarGeometry, out: &mut RdaCube) -
         _ => return Err(wrong_class(path, a, "real single (or double)")),
     }
     let (_, d, az) = shape;
-    if let Some(i) = dst.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    if let Some((i, &v)) = dst.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
         return Err(RadelftError::MatBadValue {
             path: path.to_path_buf(),
             variable: a.name().into(),
             reason: format!(
-                "magnitude {} at (range {}, doppler {}, azimuth {}) (0-based); must be finite and ≥ 0",
-                dst[i],
+                "magnitude {v} at (range {}, doppler {}, azimuth {}) (0-based); must be finite and ≥ 0",
                 i / (d * az),
                 (i / az) % d,
                 i % az
@@ -352,7 +356,8 @@ pub fn read_dopfold(path: &Path, geometry: &PolarGeometry) -> Result<Array2<i16>
     };
     check_len(path, a, real.len(), r * d)?;
     // Column-major [R, D] → row-major (R, D): element (r, d) at r + R·d.
-    Ok(Array2::from_shape_fn((r, d), |(ir, id)| real[ir + r * id]))
+    // check_len: real.len() = r·d, so every index ir + r·id < r·d.
+    Ok(Array2::from_shape_fn((r, d), |(ir, id)| real.get(ir + r * id).copied().unwrap_or_default()))
 }
 
 /// Read `timestamps.mat`: one double per radar frame, Unix seconds; frame n (1-based) ↔ entry n.

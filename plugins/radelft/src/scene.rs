@@ -235,12 +235,13 @@ pub fn synchronise(
         let best = [i.checked_sub(1), (i < sweeps.len()).then_some(i)]
             .into_iter()
             .flatten()
-            .min_by(|&a, &b| (t - sweeps[a]).abs().total_cmp(&(t - sweeps[b]).abs()));
-        let Some(li) = best else {
+            .filter_map(|k| sweeps.get(k).map(|&s| (k, s)))
+            .min_by(|&(_, a), &(_, b)| (t - a).abs().total_cmp(&(t - b).abs()));
+        let Some((li, sweep_time)) = best else {
             skipped.push(skip(RadarSkip::LidarOffset { nearest_s: None, limit_s: params.max_lidar_offset_s }));
             continue;
         };
-        let offset = t - sweeps[li];
+        let offset = t - sweep_time;
         if offset.abs() > params.max_lidar_offset_s {
             skipped.push(skip(RadarSkip::LidarOffset {
                 nearest_s: Some(offset.abs()),
@@ -249,13 +250,18 @@ pub fn synchronise(
             continue;
         }
         let times = &odometry.times;
-        let (first, last) = (times[0], times[times.len() - 1]);
+        let (first, last) = (times.first().copied().unwrap_or(f64::NAN), times.last().copied().unwrap_or(f64::NAN));
         if !(first..=last).contains(&t) {
             skipped.push(skip(RadarSkip::OutsideOdometry { span_s: (first, last) }));
             continue;
         }
         let j = times.partition_point(|&s| s < t);
-        let gap = if times.get(j) == Some(&t) { 0.0 } else { times[j] - times[j - 1] };
+        // first ≤ t ≤ last and times[j] ≠ t ⇒ 1 ≤ j < len: both neighbours exist.
+        let gap = match (j.checked_sub(1).and_then(|i| times.get(i)), times.get(j)) {
+            (_, Some(&next)) if next == t => 0.0,
+            (Some(&prev), Some(&next)) => next - prev,
+            _ => f64::INFINITY,
+        };
         if gap > params.max_odometry_gap_s {
             skipped.push(skip(RadarSkip::OdometryGap { gap_s: gap, limit_s: params.max_odometry_gap_s }));
             continue;
@@ -481,7 +487,10 @@ impl FrameSource for RadelftScene {
             &self.geometry,
             frame.radar.reuse_cube(&self.geometry),
         )?;
-        let sweep = &self.sweeps[m.lidar];
+        // `m.lidar` was chosen from `self.sweeps` when the frames were matched.
+        let sweep = self.sweeps.get(m.lidar).ok_or_else(|| {
+            radar_ogm::Error::shape("RaDelft matched LiDAR sweep", format!("< {}", self.sweeps.len()), m.lidar)
+        })?;
         let points = lidar::read_sweep(&sweep.path)?;
         frame.set_lidar(sweep.timestamp, &points.points)?;
         Ok(true)

@@ -85,6 +85,10 @@
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+#![allow(
+    clippy::indexing_slicing,
+    reason = "calibration tables are validated against the sensor (`TiCalibration::validate`: 12 TX × 16 RX, TX ids 1..=12) before use, device indices are < 4 (the MMWCAS's fixed device count), and raw samples are read from buffers sized by the checked chirp layout"
+)]
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -165,6 +169,7 @@ fn default_interp() -> f64 {
 /// The devkit's cascade calibration (`calibResult` of `calibrateResults_sen_calib.mat` plus
 /// `TxToEnable`), as JSON (format in the module docs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TiCalibration {
     /// `RangeMat`: rows = TX id (1-based id − 1), columns = device-order RX (16); peak positions
     /// on the `calibrationInterp`× interpolated range FFT, bins.
@@ -190,9 +195,9 @@ pub struct TiCalibration {
 impl TiCalibration {
     /// Parse the JSON text of a calibration; `path` only names the source in errors.
     pub fn from_json_str(text: &str, path: &Path) -> Result<Self, RadelftError> {
-        serde_json::from_str(text).map_err(|e| RadelftError::Calibration {
+        radar_ogm::json::from_str_field(text).map_err(|(field, e)| RadelftError::Calibration {
             path: path.to_path_buf(),
-            field: "<json>".into(),
+            field: if field.is_empty() { "<json>".into() } else { field },
             reason: e.to_string(),
         })
     }

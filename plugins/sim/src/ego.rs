@@ -6,6 +6,10 @@
 //! 25 m ahead) and by `max_speed_mps`; acceleration and braking are limited. Odometry noise is
 //! a random walk in position and yaw (σ·√dt per step), the error model of wheel/IMU dead
 //! reckoning; set both σ to zero for exact odometry.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;

@@ -15,6 +15,10 @@
 //!
 //! Randomness is a hash of (sweep seed, column, beam), so a sweep is the same whatever the
 //! thread count.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;

@@ -2,6 +2,10 @@
 //! the ego path (left), and the radar range–azimuth map (dB over the noise floor, max over
 //! Doppler, drawn in Cartesian) with the LiDAR first return per column (right). Both panels
 //! share the vehicle frame: x forward up the image, y left to the left, 100 m × 100 m.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3};

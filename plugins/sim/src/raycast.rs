@@ -9,6 +9,10 @@
 //! already visited. The terrain is intersected afterwards, up to the nearest object hit
 //! ([`Terrain::intersect`]). Static primitives are indexed once per scene, moving actors once
 //! per time step on the same cell layout, and a ray visits both lists in one walk.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use nalgebra::Vector3;
 

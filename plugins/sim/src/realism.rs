@@ -10,6 +10,10 @@
 //! part of the surface the thesis' pipeline segments as ground (Patchwork++ accepts such steps
 //! as ground, and the 0.1 m lower band exists to drop "very low structures", thesis §3.1.2), so
 //! the truth rule treats them the same way.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};

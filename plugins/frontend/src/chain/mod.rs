@@ -297,15 +297,14 @@ impl CascadeFrontend {
             }
         };
         if !self.doppler_stage(samples) {
-            // Locate the first offender for the message (slow path, only on bad input).
-            if let Some(((n, l, v), x)) = adc.data.indexed_iter().find(|(_, x)| !(x.re.is_finite() && x.im.is_finite()))
+            // Locate the first offender among the used channels for the message (slow path, only
+            // on bad input); unused channels are never read, so they cannot be at fault.
+            if let Some((at, x)) = adc
+                .data
+                .indexed_iter()
+                .find(|((_, _, v), x)| self.used.contains(v) && !radar_ogm::adc::sample_in_range(**x))
             {
-                return Err(Error::NonFinite {
-                    what: "ADC sample".into(),
-                    location: format!("(sample {n}, loop {l}, channel {v})"),
-                    value: if x.re.is_finite() { x.im as f64 } else { x.re as f64 },
-                }
-                .into());
+                return Err(radar_ogm::adc::sample_error(*x, at).into());
             }
         }
         let mut fold = std::mem::take(&mut self.fold);

@@ -2,6 +2,10 @@
 //! module's docs): stage 1, the windowed Doppler FFTs per block of samples; stage 2, fused per
 //! Doppler bin, the range FFTs, the TDMA vote and correction, the azimuth FFTs and the
 //! magnitudes into the caller's cube. Both run in parallel over disjoint output cells.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the scratch buffers are allocated at construction from the validated sensor (FFT sizes, crops inside the FFT, channels < virtual_channels()); the input frame is shape-checked by `run` before the stages"
+)]
 
 use std::sync::Mutex;
 
@@ -35,7 +39,8 @@ fn lock<T>(pool: &[Mutex<T>]) -> std::sync::MutexGuard<'_, T> {
 
 impl CascadeFrontend {
     /// Stage 1: windowed, scaled Doppler FFT of every used channel and sample. Returns false if
-    /// a non-finite sample was seen.
+    /// a sample outside [`radar_ogm::adc::sample_in_range`] (non-finite or beyond
+    /// `MAX_ADC_SAMPLE`) was seen.
     pub(super) fn doppler_stage(&mut self, samples: &[Complex32]) -> bool {
         let n_samples = self.sensor.samples_per_chirp;
         debug_assert_eq!(
@@ -120,7 +125,7 @@ impl CascadeFrontend {
                     let line = (c * SAMPLE_BLOCK + k) * nd;
                     for (j, y) in lines[line + l0..line + l1].iter_mut().enumerate() {
                         let x = slab[(l0 + j) * n_channels + v];
-                        finite &= x.re.is_finite() & x.im.is_finite();
+                        finite &= radar_ogm::adc::sample_in_range(x);
                         *y = x * window[l0 + j];
                     }
                 }

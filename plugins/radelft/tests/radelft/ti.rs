@@ -383,7 +383,12 @@ fn bad_calibrations_give_typed_errors() {
         assert!(matches!(&e, RadelftError::Calibration { field: f, .. } if f == field), "{field}: {e}");
     }
     let e = err_of(TiCalibration::from_json_str("{\"RangeMat\": 3}", Path::new("c.json")));
-    assert!(matches!(&e, RadelftError::Calibration { .. }), "{e}");
+    assert!(matches!(&e, RadelftError::Calibration { field, .. } if field == "RangeMat"), "{e}");
+    // Unknown fields are refused (one strictness rule for every JSON, issue 16), naming the field.
+    let mut v = serde_json::to_value(&good).expect("serialise");
+    v["TxToEnabel"] = serde_json::json!([1, 2]);
+    let e = err_of(TiCalibration::from_json_str(&v.to_string(), Path::new("c.json")));
+    assert!(e.to_string().contains("unknown field `TxToEnabel`"), "{e}");
     // The TX-slot count must match the sensor's.
     let mut three_tx = s.clone();
     three_tx.virtual_array.tx_azimuth.truncate(3);

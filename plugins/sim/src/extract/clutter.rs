@@ -8,6 +8,10 @@
 //! - plus **discrete strong points** (manhole covers, drains, road studs; 0–10 dBsm uniform in
 //!   dB) on a world lattice of [`STRONG_CELL_M`] m cells, one with probability
 //!   [`STRONG_PROBABILITY`] per cell, kept where it lies on a road surface.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use nalgebra::{Isometry3, Point3, Vector3};
 

@@ -26,6 +26,10 @@
 //!   roughness/size factor uniform in [−10, 0] dB (recommendation 10).
 //! - Every scatterer gets a uniform random phase (speckle) and its velocity relative to the
 //!   radar in the radar frame (ego translation and yaw rate, actor motion, limb motion).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 mod clutter;
 mod multipath;

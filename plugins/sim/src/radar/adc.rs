@@ -1,4 +1,8 @@
 //! ADC-level synthesis: exact beat signals of point scatterers plus thermal noise.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use num_complex::{Complex32, Complex64};
 use rand::{Rng, SeedableRng};

@@ -15,6 +15,10 @@
 //! ULA element, the N_d-point Doppler spectrum), then the azimuth FFT per (row, Doppler bin)
 //! inside the row loop of the cube synthesis ([`ChainNoise::row_into`]), with a random TDMA fold
 //! hypothesis per (range, Doppler) cell as the frontend's per-cell test picks one on noise.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use num_complex::Complex32;
 use rayon::prelude::*;

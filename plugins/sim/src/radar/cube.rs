@@ -1,5 +1,9 @@
 //! Cube-level synthesis: each scatterer as the chain's separable point-spread function,
 //! summed coherently per range row, plus complex Gaussian noise, then magnitude.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use num_complex::{Complex32, Complex64};
 use rand::Rng;

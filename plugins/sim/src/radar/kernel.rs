@@ -9,6 +9,10 @@
 //! where ω₀ = 2π/(M−1) and Dr(ω) = sin(Mω/2)/sin(ω/2) is the real Dirichlet kernel. W is
 //! 2π-periodic (the DFT is cyclic), W(0) = Σw = (M−1)/2. This is exact, not an approximation
 //! of the window: the cube-level synthesis evaluates it bin by bin.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use num_complex::Complex64;
 use std::f64::consts::PI;

@@ -1,4 +1,8 @@
 //! [`RadarModel`]: a sensor, its chain constants and the plans of both synthesis levels.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use num_complex::Complex64;
 use rand::SeedableRng;

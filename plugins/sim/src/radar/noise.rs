@@ -8,6 +8,10 @@
 //! without signal need only ρ (|n| = σρ). The generator is xoshiro256++ seeded by SplitMix64
 //! from (frame seed, row), written out here so that the byte stream never changes with a
 //! dependency update.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 const TABLE_BITS: u32 = 12;
 const TABLE: usize = 1 << TABLE_BITS;

@@ -1,4 +1,8 @@
 //! The synthetic world: terrain, objects and routes, and its time snapshots for ray casting.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 pub mod object;
 pub mod path;

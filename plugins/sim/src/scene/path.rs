@@ -1,4 +1,8 @@
 //! Planar paths (road centrelines, lanes, actor routes) as arc-length-parametrised polylines.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use serde::{Deserialize, Serialize};
 

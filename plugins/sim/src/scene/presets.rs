@@ -12,6 +12,10 @@
 //! | 5 | `parking-lot` | train | rows of parked cars, lamp posts, slow ego |
 //! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings |
 //! | 7 | `mixed` | train | all of the above in turn |
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;

@@ -3,6 +3,10 @@
 //! Every primitive is either upright (a box that may only turn about the vertical axis, a
 //! vertical cylinder) or a sphere, which is what roadside geometry needs and keeps each
 //! intersection a few slab or quadratic tests. World frame: x east, y north, z up, metres.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
+)]
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
