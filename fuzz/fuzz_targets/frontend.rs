@@ -4,7 +4,8 @@
 //! Input layout: byte 0 picks the scale of the samples (1, 2^6, 2^12 or 2^15: up to a 16-bit
 //! ADC's full scale); the rest are samples, one byte per real or imaginary part mapped to
 //! (b − 128)·scale/128, repeated over the frame (so a short input fills all 128 × 32 × 12
-//! samples); byte 0xFF is a NaN and 0xFE an infinity.
+//! samples); byte 0xFF is a NaN and 0xFE an infinity (a frame is bad when one lands in a channel
+//! the chain processes, `processed_channels`).
 //!
 //! Invariants: a finite frame gives a cube of the sensor's geometry whose magnitudes are finite
 //! and ≥ 0; doubling every sample doubles every magnitude (the chain is linear up to the
@@ -48,12 +49,16 @@ fuzz_target!(|data: &[u8]| STATE.with_borrow_mut(|slot| {
         0xFE => f32::INFINITY,
         _ => (b as f32 - 128.0) * scale,
     };
-    let bad = body.iter().any(|&b| b >= 0xFE);
     let pairs = body.len() / 2;
     for (i, x) in st.adc.data.iter_mut().enumerate() {
         let k = 2 * (i % pairs);
         *x = Complex32::new(value(body[k]), value(body[k + 1]));
     }
+    // Bad = a NaN or infinity in a channel the chain reads (samples of channels it does not
+    // process, e.g. the duplicate of an overlapping virtual pair, are never looked at).
+    let used = st.fe.processed_channels().to_vec();
+    let bad =
+        st.adc.data.indexed_iter().any(|((_, _, c), x)| used.contains(&c) && !(x.re.is_finite() && x.im.is_finite()));
     match st.fe.process(&st.adc, &mut st.cube) {
         Ok(()) => {
             assert!(!bad, "a frame with a NaN or an infinity was accepted");
