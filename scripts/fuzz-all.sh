@@ -3,7 +3,8 @@
 # the executions libFuzzer reports and whether it found a crash (the crashing input is kept
 # under fuzz/artifacts/TARGET/). Needs a nightly toolchain and cargo-fuzz:
 #   rustup toolchain install nightly && cargo install cargo-fuzz
-# Usage: scripts/fuzz-all.sh [SECONDS] [JOBS]   (JOBS targets at a time, default 1; each uses one core)
+# Usage: scripts/fuzz-all.sh [SECONDS] [JOBS] [TARGET…]   (JOBS targets at a time, default 1; each
+# uses one core; TARGETs default to every target of `cargo fuzz list`)
 # Seeds: fuzz/corpus/TARGET/; when a target's folder is empty, fuzz/make_seeds.py (run with the
 # project's .venv: NumPy, SciPy) writes valid inputs of each format first. The corpus grows
 # across runs (libFuzzer adds inputs that reach new code); it is not committed.
@@ -15,7 +16,8 @@ cd "$(dirname "$0")/../fuzz"
 seconds="${1:-300}"
 jobs="${2:-1}"
 python="${RADAR_OGM_PYTHON:-../.venv/bin/python}"
-targets=$(cargo +nightly fuzz list)
+shift $(( $# < 2 ? $# : 2 ))
+targets="${*:-$(cargo +nightly fuzz list)}"
 mkdir -p logs
 need_seeds=0
 for t in $targets; do

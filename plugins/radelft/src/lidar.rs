@@ -199,9 +199,13 @@ pub fn parse_sweep(path: &Path, bytes: &[u8]) -> Result<LidarSweepFile, RadelftE
     let shape_str = format!("{shape:?}");
     let mut points = Vec::new();
     let mut dropped = 0usize;
+    // Finiteness is judged after the conversion to f32: a float64 or integer coordinate beyond
+    // f32's range (≈ 3.4e38) would otherwise become an infinity (found by the `radelft_files`
+    // fuzz target). Such a point is dropped like RoboSense's NaN "no return" points.
     let mut push = |p: [f64; 4]| {
-        if p.iter().take(3).all(|v| v.is_finite()) {
-            points.push([p[0] as f32, p[1] as f32, p[2] as f32, if p[3].is_finite() { p[3] as f32 } else { 0.0 }]);
+        let [x, y, z, i] = p.map(|v| v as f32);
+        if x.is_finite() && y.is_finite() && z.is_finite() {
+            points.push([x, y, z, if i.is_finite() { i } else { 0.0 }]);
         } else {
             dropped += 1;
         }

@@ -138,6 +138,16 @@ fn lidar_files_structured_plain_fortran_and_unreadable() {
     }
     std::fs::write(&p, &bytes).unwrap();
     assert_eq!(lidar::read_sweep(&p).unwrap().points, vec![[1.0, 2.0, 3.0, 0.0], [4.0, 5.0, 6.0, 0.0]]);
+    // A float64 coordinate beyond f32's range is dropped, not passed on as an infinity (the
+    // `radelft_files` fuzz target's finding); a huge intensity becomes 0.
+    let mut bytes = npy_preamble("{'descr': '<f8', 'fortran_order': False, 'shape': (2, 4), }");
+    for v in [1.0f64, 2.0, 3.0, 1e300, 1e300, 0.0, 0.0, 1.0] {
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(&p, &bytes).unwrap();
+    let s = lidar::read_sweep(&p).unwrap();
+    assert_eq!(s.points, vec![[1.0, 2.0, 3.0, 0.0]]);
+    assert_eq!(s.dropped_non_finite, 1);
     // Unreadable: no x/y/z fields, truncated, not npy.
     std::fs::write(
         &p,
