@@ -4,7 +4,7 @@
 # the independent references that live outside `cargo test` (NumPy OS-CFAR and NumPy frontend
 # chain against the Rust binary), the Python training package's pytest suite (after the Rust
 # tests, which write the metric fixtures it compares against), clippy with warnings as errors,
-# and a stable-toolchain check of the fuzz targets.
+# and a stable-toolchain build of the fuzz targets that replays their regression inputs.
 #
 # CI=true is exported always: this script is the CI entry point (`.ci/run`) and the README's
 # "run everything" command, so a check whose prerequisite is missing (the KITTI scans, the
@@ -38,5 +38,10 @@ trap 'rm -rf "$REF_TMP"' EXIT
 
 (cd training && nice -n 10 ../.venv/bin/python -m pytest -q -p no:cacheprovider tests)
 cargo clippy --workspace --all-targets --all-features -- -D warnings
-(cd fuzz && cargo check --quiet)
+# The fuzz targets build on stable (without instrumentation: libFuzzer's main then just runs the
+# inputs it is given), and each replays the inputs that once crashed it (fuzz/regressions/TARGET/).
+(cd fuzz && cargo build --quiet && for d in regressions/*/; do
+    t=$(basename "$d")
+    ./target/debug/"$t" "$d"* >"target/regression-$t.log" 2>&1 || { cat "target/regression-$t.log"; exit 1; }
+done)
 echo "all tests passed"
