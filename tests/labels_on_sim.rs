@@ -12,7 +12,7 @@
 //!   frames (350 simulated sweeps; the presets run in parallel, the LiDAR ray casting
 //!   dominates).
 //! - `miss_causes_per_preset`: counts the cause of every disagreeing column. In the default
-//!   suite it runs on open-road over 6 frames (10 misses) and checks that its counts are
+//!   suite it runs on mixed over 6 frames (5 misses) and checks that its counts are
 //!   the criterion's (every miss has one cause, as many misses as the score counts, none caused
 //!   by the crop); `RADAR_OGM_SIM_PRESET=all` (or a preset name) and `RADAR_OGM_SIM_FRAMES`
 //!   widen it into the whole-scene diagnostic that produced the figures below.
@@ -20,6 +20,13 @@
 //! `RADAR_OGM_SIM_FRAMES` sets the frames per scene; `RADAR_OGM_SIM_GEOMETRY` the sensor
 //! (`compact` default, or `radelft`); `RADAR_OGM_SIM_SEQUENTIAL` runs Patchwork++ sequentially.
 //! Both tests run in the default suite: `cargo test --test labels_on_sim -- --nocapture`.
+//!
+//! Measured on the current default world (random start phase, 3× actors, road users yielding
+//! to the ego, junction stops; compact, seed 11, 50 frames, fresh): open-road 100.00 %,
+//! suburban-trees 99.78 %, urban-canyon 99.93 %, campus-cyclists 99.93 %, parking-lot 99.93 %,
+//! junction-traffic 99.70 % (96.93 % before road users yielded: a crossing car drove through the
+//! ego), mixed 99.56 %. The table and the analysis below are from the earlier world (fixed start
+//! phase, 1× actors); sequential mode was not re-measured.
 //!
 //! Measured (compact, seed 11, 50 frames = whole scenes, 2700 valid columns per preset),
 //! fresh Patchwork++ per sweep (the criterion) / sequential:
@@ -278,13 +285,13 @@ fn miss_causes(preset: Preset, frames: usize, geometry: &str) -> (usize, usize, 
     (columns, misses, causes)
 }
 
-/// Diagnostic: the cause of every disagreeing column, counted per preset. Default: open-road,
+/// Diagnostic: the cause of every disagreeing column, counted per preset. Default: mixed,
 /// 6 frames (it has misses there); `RADAR_OGM_SIM_PRESET` = a preset name or `all`, and
 /// `RADAR_OGM_SIM_FRAMES`, widen it. Its counts must be the criterion's own.
 #[test]
 fn miss_causes_per_preset() {
     let default_run = std::env::var_os("RADAR_OGM_SIM_PRESET").is_none();
-    let only = std::env::var("RADAR_OGM_SIM_PRESET").unwrap_or_else(|_| "open-road".into());
+    let only = std::env::var("RADAR_OGM_SIM_PRESET").unwrap_or_else(|_| "mixed".into());
     let frames = std::env::var("RADAR_OGM_SIM_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(6);
     let geometry = geometry_from_env();
     let mut ran = 0;
@@ -302,9 +309,10 @@ fn miss_causes_per_preset() {
         for (c, n) in &causes {
             println!("    {n:5}  {c}");
         }
-        // Measured on the default run (open-road, 6 frames, seed 11): 10 of 324 columns, 9 hedge
-        // points below the band and 1 tree crown inside it — so the checks below have misses to
-        // count.
+        // Measured on the default run (mixed, 6 frames, seed 11): 5 of 324 columns, 3 tree
+        // crowns truly above 2.5 m but inside the band above our plane and 2 kerbs kept as
+        // obstacles — so the checks below have misses to count. (Open road, the default until
+        // the world of issue 11's stop 13, has none left in its first 6 frames.)
         if default_run {
             assert!(misses > 0, "the default run should meet disagreeing columns to classify");
         }

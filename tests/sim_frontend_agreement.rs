@@ -216,6 +216,64 @@ fn cube_level_matches_adc_through_frontend_radelft_exact_tdma() {
     radelft_case("0-based TDMA index", params, &Limits { peak_db: 0.0015, lobe_db: 0.5, shifted: 0 });
 }
 
+/// RaDelft with the default channel errors: at cube level its azimuth is the closed-form kernel
+/// plus the element-domain error term (`radar/model.rs`, `AzimuthError`), at ADC level the
+/// errors are on every channel's samples. Near the peaks the same tolerances as without errors
+/// hold but for the peak level (measured 0.0016 dB, bound 0.005 dB as for the devkit index;
+/// the error-free exact case measures 0.0005 dB); far from it (≥ 3 native bins), the azimuth floor of one strong scatterer agrees
+/// within 1 dB (median over the far columns of its cell's row), cell by cell within 3 dB
+/// (90th percentile of the per-column difference).
+#[test]
+fn cube_level_matches_adc_through_frontend_radelft_with_sensor_errors() {
+    let params = FrontendParams { tdma_devkit_index_offset: false, ..FrontendParams::default() };
+    let mut errors_only = RadarModelParams::default();
+    errors_only.errors.leakage_rcs_m2 = 0.0;
+    errors_only.errors.dc_offset_adc = 0.0;
+    compare_with(SensorConfig::radelft(), errors_only.clone(), params.clone(), 0)
+        .check("radelft with channel errors, 0-based TDMA index", &Limits { peak_db: 0.005, lobe_db: 0.5, shifted: 0 });
+    let sensor = SensorConfig::radelft();
+    let mut model = RadarModel::new(sensor.clone(), errors_only.noise_free()).unwrap();
+    let mut frontend = CascadeFrontend::new(sensor.clone(), params).unwrap();
+    let g = model.geometry().clone();
+    let target = vec![at(15.0, 10.0, 0.0, 0.0, 10.0, 0.3)];
+    let mut cube = RdaCube::zeros(&g);
+    model.synthesize_cube(&target, &mut ChaCha8Rng::seed_from_u64(1), &mut cube).unwrap();
+    let mut adc = AdcFrame::zeros(&sensor);
+    model.synthesize_adc(&target, &mut ChaCha8Rng::seed_from_u64(1), &mut adc).unwrap();
+    let mut chain = RdaCube::zeros(frontend.geometry());
+    frontend.process(&adc, &mut chain).unwrap();
+    let (_, nd, na) = g.cube_shape();
+    let peak_of = |v: &[f32]| v.iter().enumerate().fold((0usize, 0f32), |b, (i, &x)| if x > b.1 { (i, x) } else { b });
+    let (at_c, pc) = peak_of(cube.as_slice());
+    let (at_f, pf) = peak_of(chain.as_slice());
+    assert_eq!(at_c, at_f, "peak cell");
+    let (r, d, a) = (at_c / (nd * na), (at_c / na) % nd, at_c % na);
+    let guard = (3.0 * sensor.azimuth_fft_size as f64 / model.ula_channels().len() as f64).ceil() as usize;
+    let row = |v: &[f32], p: f32| -> Vec<f64> {
+        (0..na)
+            .filter(|&k| k.abs_diff(a) >= guard)
+            .map(|k| 20.0 * (v[(r * nd + d) * na + k] / p).max(1e-15).log10() as f64)
+            .collect()
+    };
+    let (fc, ff) = (row(cube.as_slice(), pc), row(chain.as_slice(), pf));
+    let median = |x: &[f64]| {
+        let mut y = x.to_vec();
+        y.sort_by(f64::total_cmp);
+        y[y.len() / 2]
+    };
+    let mut diff: Vec<f64> = fc.iter().zip(&ff).map(|(a, b)| (a - b).abs()).collect();
+    diff.sort_by(f64::total_cmp);
+    let p90 = diff[diff.len() * 9 / 10];
+    println!(
+        "radelft far azimuth floor: cube {:.1} dB, frontend {:.1} dB; per-column |difference| p90 {p90:.2} dB",
+        median(&fc),
+        median(&ff)
+    );
+    assert!((-40.0..=-30.0).contains(&median(&ff)), "frontend floor {:.1} dB", median(&ff));
+    assert!((median(&fc) - median(&ff)).abs() < 1.0, "floors {:.1} vs {:.1} dB", median(&fc), median(&ff));
+    assert!(p90 < 3.0, "per-column difference p90 {p90:.2} dB");
+}
+
 #[test]
 fn adc_noise_through_frontend_has_the_cube_noise_floor() {
     for sensor in [SensorConfig::compact(), SensorConfig::radelft()] {
@@ -257,10 +315,9 @@ fn noise_correlation_matches_the_frontend() {
         let f = [0, 1, 2].map(|ax| lag1_power_correlation(&chain, ax));
         let c = [0, 1, 2].map(|ax| lag1_power_correlation(&cube, ax));
         println!("{}: frontend {f:.3?}, cube model {c:.3?}", sensor.name);
-        // The TDMA-pick share of the cube model is fitted on compact; on radelft only the
-        // azimuth (window) correlation is asserted, range and Doppler are printed.
-        let axes = if sensor.name == "compact" { 0..3 } else { 2..3 };
-        for ax in axes {
+        // The cube model's TDMA-pick model is fitted per sensor (radar/chain_noise.rs,
+        // `tdma_pick_model`): every axis is asserted on both.
+        for ax in 0..3 {
             assert!(
                 (f[ax] - c[ax]).abs() < 0.05,
                 "{} axis {ax}: frontend {:.3} vs cube {:.3}",

@@ -23,7 +23,7 @@ use rand_chacha::ChaCha8Rng;
 
 use radar_ogm::cube::RdaCube;
 use radar_ogm::geometry::SensorConfig;
-use radar_ogm_sim::radar::{RadarModel, RadarModelParams};
+use radar_ogm_sim::radar::{RadarModel, RadarModelParams, SensorErrors};
 use radar_ogm_sim::scatterer::{Scatterer, ScattererKind};
 use radar_ogm_sim::{SimConfig, SimSource};
 
@@ -142,6 +142,26 @@ fn bench(c: &mut Criterion) {
              (exact painting: {fps_exact:.1} frames/s, ratio {:.2})",
             fps / fps_exact
         );
+        if geometry == "radelft" {
+            // The channel-error term of radelft's closed-form azimuth (`AzimuthError`) against
+            // the same model without channel errors (the cost of radelft frames before the
+            // term existed), interleaved in the same process.
+            let no_errors = RadarModelParams {
+                errors: SensorErrors {
+                    channel_phase_deg_rms: 0.0,
+                    channel_amplitude_db_rms: 0.0,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let mut plain = RadarModel::new(model.sensor().clone(), no_errors).expect("valid model");
+            let (fps, fps_plain) = frames_per_second(&mut model, &mut plain, &frames, &mut cube);
+            println!(
+                "radelft simulator frames: {fps:.1} frames/s with channel errors, {fps_plain:.1} without \
+                 (ratio {:.2})",
+                fps / fps_plain
+            );
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         group.bench_function(format!("{geometry}/simulator_frame"), |b| {
             b.iter(|| model.synthesize_cube(&frames[0], &mut rng, &mut cube).expect("synthesis"));

@@ -149,6 +149,9 @@ pub struct EgoTrajectory {
     poses: Vec<Isometry3<f64>>,
 }
 
+/// Comfortable braking for stop lines, m/s².
+const STOP_DECEL_MPS2: f64 = 2.0;
+
 impl EgoTrajectory {
     /// Drive the route for `duration_s` seconds.
     pub fn simulate(
@@ -160,6 +163,30 @@ impl EgoTrajectory {
         duration_s: f64,
         phase: f64,
     ) -> Result<EgoTrajectory, SimError> {
+        Self::simulate_with_stops(route, terrain, cruise_mps, params, rate_hz, duration_s, phase, &[], 0.0)
+    }
+
+    /// As [`simulate`](Self::simulate), halting at stop lines: `stops` are (arc length of the
+    /// line along `route`, m; wait, s), in any order, and `front_m` is how far the front
+    /// bumper is ahead of the vehicle origin, m. The ego brakes (at most `max_decel_mps2`) so
+    /// that its bumper halts at the line, waits, then drives on. A line it cannot stop for
+    /// any more (already within braking distance at `max_decel_mps2`, or behind it) is passed.
+    #[allow(clippy::too_many_arguments)]
+    pub fn simulate_with_stops(
+        route: &Path,
+        terrain: &Terrain,
+        cruise_mps: f64,
+        params: &EgoParams,
+        rate_hz: f64,
+        duration_s: f64,
+        phase: f64,
+        stops: &[(f64, f64)],
+        front_m: f64,
+    ) -> Result<EgoTrajectory, SimError> {
+        let mut stops: Vec<(f64, f64)> = stops.iter().map(|&(s, w)| (s - front_m, w)).collect();
+        stops.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut next_stop = 0usize;
+        let mut waited = 0.0f64;
         params.validate()?;
         let cruise = params.cruise_mps.unwrap_or(cruise_mps).min(params.max_speed_mps);
         let dt = 1.0 / rate_hz;
@@ -193,8 +220,42 @@ impl EgoTrajectory {
                 target = target.min((params.max_lateral_accel_mps2 / k).sqrt());
             }
             target = target.min(params.max_speed_mps);
-            let a = ((target - v) / 1.5).clamp(-params.max_decel_mps2, params.max_accel_mps2);
-            v = (v + a * dt).max(0.0);
+            let mut a = ((target - v) / 1.5).clamp(-params.max_decel_mps2, params.max_accel_mps2);
+            let mut hold = false;
+            while let Some(&(line, wait)) = stops.get(next_stop) {
+                let dist = line - s;
+                if dist < -0.5 || (dist > 0.3 && v * v / (2.0 * dist) > params.max_decel_mps2 && waited == 0.0) {
+                    // Behind us, or too close to stop for: drive on.
+                    next_stop += 1;
+                    continue;
+                }
+                if dist <= 0.3 && v < 0.5 {
+                    // At the line: stand still for the wait.
+                    waited += dt;
+                    hold = true;
+                    if waited >= wait {
+                        next_stop += 1;
+                        waited = 0.0;
+                        hold = false;
+                    }
+                } else if dist > 0.0 {
+                    // Brake so as to halt at the line once a comfortable 2 m/s² would not wait.
+                    let need = v * v / (2.0 * (dist - 0.2).max(0.05));
+                    if need > 0.8 * STOP_DECEL_MPS2.min(params.max_decel_mps2) {
+                        a = -need.min(params.max_decel_mps2);
+                    }
+                }
+                break;
+            }
+            if hold {
+                v = 0.0;
+            } else {
+                v = (v + a * dt).max(0.0);
+                if v == 0.0 && stops.get(next_stop).is_some_and(|&(line, _)| line - s > 0.3) {
+                    // Braked to a halt short of the line: creep on to it.
+                    v = 0.5;
+                }
+            }
             s += v * dt;
             if s > route.length() - 1.0 {
                 return Err(SimError::config(

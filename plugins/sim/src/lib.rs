@@ -43,7 +43,12 @@
 //! - **Ego** ([`ego`]): cruise speed per preset (4–13.5 m/s, cap 15 m/s), ±10 % slow modulation,
 //!   v ≤ √(a_lat/κ) with a_lat = 2 m/s² looking 25 m ahead, acceleration ≤ 1.5 and braking
 //!   ≤ 2.5 m/s²; true poses at 100 Hz; odometry = true pose plus a random walk in x, y and yaw.
-//!   Radar frames at 10 Hz from t = 0.05 s; LiDAR sweeps 23 ms after each radar frame.
+//!   Radar frames at 10 Hz from t = 0.05 s; LiDAR sweeps 23 ms after each radar frame. At a
+//!   junction the ego stops with probability ½ (bumper 1.5 m before the cross road's
+//!   sidewalk, 1.5–4 s, then on; [`ego::EgoTrajectory::simulate_with_stops`]), and road users
+//!   yield to it: a constant-speed actor whose course would cross the ego's body (±1.5 m ahead
+//!   and behind, ±0.3 m to the sides) is shifted along its path
+//!   ([`scene::Scene::keep_clear_of_ego`]).
 //! - **Mounts**: radar on the front bumper (3.7 m ahead of the rear axle, 0.8 m high — the
 //!   height phen. §5 uses), LiDAR on the roof at 1.85 m yawed by 7° like RaDelft's.
 //! - **LiDAR** ([`lidar`]): RoboSense Ruby Plus after phen. §8 and recommendation 15 — 128 beams

@@ -69,7 +69,7 @@ impl SimSource {
         let scene_params = SceneParams { route_length_m: route_length.min(20_000.0), ..config.scene.clone() };
         let scene = generate(config.preset, config.seed, &scene_params)?;
         let phase = (config.seed % 1000) as f64 * 0.0063;
-        let trajectory = EgoTrajectory::simulate(
+        let trajectory = EgoTrajectory::simulate_with_stops(
             &scene.ego_route,
             &scene.terrain,
             scene.ego_cruise_mps,
@@ -77,7 +77,17 @@ impl SimSource {
             config.odometry.rate_hz,
             duration,
             phase,
+            &scene.ego_stops,
+            config.radar_mount.position_m[0] + 0.05,
         )?;
+        // Road users yield to the ego: none drives through its body (1.5 m ahead and behind,
+        // 0.3 m to the sides of the box from 1 m behind the rear axle to the front bumper).
+        let mut scene = scene;
+        let step = (trajectory.times().len() / 400).max(1);
+        let samples: Vec<_> =
+            trajectory.times().iter().zip(trajectory.poses()).step_by(step).map(|(t, p)| (*t, *p)).collect();
+        let bumper = config.radar_mount.position_m[0] + 0.05;
+        scene.keep_clear_of_ego(&samples, ([-1.0, bumper], [-0.95, 0.95]), (1.5, 0.3));
         let mut odo_rng = ChaCha8Rng::seed_from_u64(hash3(config.seed, 0x0D0, 0));
         let odometry = trajectory.odometry(&config.odometry, &mut odo_rng)?;
         let radar_extrinsic = config.radar_mount.isometry();

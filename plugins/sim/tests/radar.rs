@@ -147,8 +147,18 @@ fn static_world_under_ego_motion_folds_minus_v_cos_theta() {
             let v_amb = g.doppler_bin_mps() * (g.doppler_bins() / 2) as f64;
             let folded = (v_r + v_amb).rem_euclid(2.0 * v_amb) - v_amb;
             folded_count += usize::from(v_r.abs() > v_amb);
-            assert_eq!(d, g.folded_doppler_bin(v_r), "{}: az {:.0}°", g.name(), az.to_degrees());
-            assert!((g.doppler_velocities()[d] - folded).abs() <= 0.5 * g.doppler_bin_mps() + 1e-9);
+            // Within 0.1 bin of half-way between two Doppler bins (radelft at 45°: 38.54) the
+            // two neighbours' Hann responses differ by < 0.1 dB and the noise decides the
+            // argmax; there either neighbour is right.
+            let exact = folded / g.doppler_bin_mps() + (g.doppler_bins() / 2) as f64;
+            let near_half = (exact - exact.round()).abs() > 0.4;
+            if near_half {
+                let (lo, hi) = (exact.floor() as usize % g.doppler_bins(), exact.ceil() as usize % g.doppler_bins());
+                assert!(d == lo || d == hi, "{}: az {:.0}°: bin {d}, exact {exact:.2}", g.name(), az.to_degrees());
+            } else {
+                assert_eq!(d, g.folded_doppler_bin(v_r), "{}: az {:.0}°", g.name(), az.to_degrees());
+                assert!((g.doppler_velocities()[d] - folded).abs() <= 0.5 * g.doppler_bin_mps() + 1e-9);
+            }
         }
         assert!(folded_count >= 3, "{}: only {folded_count} scatterers fold", g.name());
     }

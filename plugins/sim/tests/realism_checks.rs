@@ -36,8 +36,8 @@ fn hann_lag1(m: usize, n: usize) -> f64 {
 /// frontend's per-cell TDMA hypothesis applies an arbitrary per-slot phase to noise cells.
 #[test]
 fn cube_noise_has_the_frontend_correlation() {
-    // The TDMA-pick share is fitted on compact; radelft is printed (its frontend gives
-    // 0.30 / 0.09 / 0.92) and only its azimuth value is asserted.
+    // The TDMA-pick model (random share, range persistence) is fitted per sensor
+    // (`chain_noise::tdma_pick_model`): compact 0.26 / 0, radelft 0.72 / 0.22.
     for (sensor, target) in
         [(SensorConfig::compact(), [0.69, 0.36, 0.99]), (SensorConfig::radelft(), [0.30, 0.09, 0.92])]
     {
@@ -57,8 +57,7 @@ fn cube_noise_has_the_frontend_correlation() {
             "{}: noise lag-1 power correlation {got:.3?} (target {target:?}; Hann azimuth {hann_az:.3})",
             sensor.name
         );
-        let axes = if sensor.name == "compact" { 0..3 } else { 2..3 };
-        for ax in axes {
+        for ax in 0..3 {
             assert!(
                 (got[ax] - target[ax]).abs() < 0.05,
                 "{} axis {ax}: {:.3} vs {:.2}",
@@ -111,6 +110,17 @@ fn channel_errors_raise_the_azimuth_floor() {
     let floor_db = 10.0 * far[far.len() / 2].log10();
     println!("radelft: array-factor floor {floor_db:.1} dB");
     assert!((-40.0..=-30.0).contains(&floor_db), "radelft floor {floor_db:.1} dB");
+    // And at cube level, where radelft's azimuth is the closed-form kernel plus the channel-
+    // error term (`AzimuthError`): measured on a simulated cube, as for compact.
+    let r = sensor_checks(&SensorConfig::radelft(), &RadarModelParams::default()).unwrap();
+    println!("radelft cube: floor {:.1} dB with errors, {:.1} dB ideal", r.azimuth_floor_db, r.azimuth_floor_ideal_db);
+    assert!(r.azimuth_floor_ideal_db < -60.0, "radelft ideal floor {:.1} dB", r.azimuth_floor_ideal_db);
+    assert!((-40.0..=-30.0).contains(&r.azimuth_floor_db), "radelft cube floor {:.1} dB", r.azimuth_floor_db);
+    assert!(
+        (r.azimuth_floor_db - floor_db).abs() < 3.0,
+        "cube {:.1} dB vs array factor {floor_db:.1} dB",
+        r.azimuth_floor_db
+    );
 }
 
 #[test]

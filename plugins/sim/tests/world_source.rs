@@ -151,3 +151,91 @@ fn open_road_has_more_no_hit_and_longer_first_returns_than_urban() {
     assert!(open_med > urban_med, "median hit first return: open {open_med:.1} m vs urban {urban_med:.1} m");
     assert!(open_mean > 1.5 * urban_mean, "mean first return: open {open_mean:.1} m vs urban {urban_mean:.1} m");
 }
+
+/// Whether any footprint corner of a moving object lies inside the ego's body box (vehicle
+/// frame x −1 … bumper, y ±0.95 m) at any of the trajectory's samples.
+fn actors_inside_the_ego(src: &SimSource) -> Vec<(u32, f64)> {
+    use radar_ogm_sim::scene::Shape;
+    let bumper = src.config().radar_mount.position_m[0];
+    let traj = src.trajectory();
+    let scene = src.scene();
+    let mut hits = Vec::new();
+    for o in scene.objects.iter().filter(|o| o.is_moving()) {
+        for (t, pose) in traj.times().iter().zip(traj.poses()).step_by(5) {
+            let st = o.state_at(*t, &scene.terrain);
+            let (oc, os) = (st.yaw.cos(), st.yaw.sin());
+            let inv = pose.inverse();
+            let inside = o.parts.iter().any(|p| {
+                let Shape::Box { centre, half, yaw } = p.shape else { return false };
+                let (sn, c) = yaw.sin_cos();
+                [(-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (1.0, 0.0), (-1.0, 0.0)].iter().any(|&(u, v)| {
+                    let (x, y) = (u * half[0], v * half[1]);
+                    let q = [centre[0] + c * x - sn * y, centre[1] + sn * x + c * y];
+                    let w = nalgebra::Point3::new(
+                        st.position[0] + oc * q[0] - os * q[1],
+                        st.position[1] + os * q[0] + oc * q[1],
+                        pose.translation.z,
+                    );
+                    let v = inv * w;
+                    (-1.0..=bumper).contains(&v.x) && (-0.95..=0.95).contains(&v.y)
+                })
+            });
+            if inside {
+                hits.push((o.id, *t));
+                break;
+            }
+        }
+    }
+    hits
+}
+
+/// Road users yield to the ego: no car, cyclist or pedestrian drives through its body. Seed 11
+/// junction-traffic (50 frames, before the ego stopped at junctions) is the case that found
+/// it: a crossing car passed through the ego's bonnet at frames 47–49, and its LiDAR sweep
+/// showed a car 1.2 m ahead across the whole field of view (labels vs truth fell to 96.9 %).
+/// With the yield pass switched off, this test fails on junction-traffic seed 1 (two crossing
+/// cars inside the ego at 6.1 s and 6.3 s).
+#[test]
+fn road_users_never_drive_through_the_ego() {
+    for (preset, seed, frames) in [
+        (Preset::JunctionTraffic, 11, 50),
+        (Preset::JunctionTraffic, 0, 100),
+        (Preset::JunctionTraffic, 1, 100),
+        (Preset::Mixed, 0, 100),
+        (Preset::UrbanCanyon, 2, 100),
+        (Preset::CampusCyclists, 2, 100),
+    ] {
+        let src = SimSource::new(SimConfig { preset, seed, frames, ..SimConfig::default() }).unwrap();
+        let hits = actors_inside_the_ego(&src);
+        assert!(hits.is_empty(), "{} seed {seed}: objects inside the ego (id, time s): {hits:?}", preset.name());
+    }
+}
+
+/// At a junction with a stop line the ego halts with its bumper at the line, stands still for
+/// the drawn wait, then drives on.
+#[test]
+fn ego_stops_at_junction_stop_lines() {
+    let mut checked = 0;
+    for seed in 0..6 {
+        let src =
+            SimSource::new(SimConfig { preset: Preset::JunctionTraffic, seed, frames: 100, ..SimConfig::default() })
+                .unwrap();
+        let traj = src.trajectory();
+        let (times, arc) = (traj.times(), traj.arc_lengths());
+        let front = src.config().radar_mount.position_m[0] + 0.05;
+        for &(line, wait) in &src.scene().ego_stops {
+            // Samples whose bumper stands within 0.5 m before the line.
+            let at: Vec<usize> =
+                (1..arc.len()).filter(|&i| (arc[i] + front - line).abs() < 0.5 && arc[i] == arc[i - 1]).collect();
+            let (Some(&first), Some(&last)) = (at.first(), at.last()) else { continue };
+            if last + 1 >= arc.len() {
+                continue; // the drive ends during the wait
+            }
+            let stood = times[last] - times[first - 1];
+            assert!((stood - wait).abs() < 0.05, "seed {seed}: stood {stood:.2} s at the line, wait {wait:.2} s");
+            assert!(arc[last + 1] > arc[last], "seed {seed}: the ego drives on after the wait");
+            checked += 1;
+        }
+    }
+    assert!(checked > 0, "no stop inside the driven stretch of seeds 0..6");
+}

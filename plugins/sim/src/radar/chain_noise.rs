@@ -34,12 +34,30 @@ fn hann(m: usize) -> Vec<f32> {
     (0..m).map(|n| (0.5 * (1.0 - (std::f64::consts::TAU * n as f64 / (m - 1) as f64).cos())) as f32).collect()
 }
 
-/// Share of noise cells whose TDMA fold pick is arbitrary (uniform over the N_tx hypotheses);
-/// the others keep the zero-fold hypothesis. Fitted on `compact` so that the lag-1 power
-/// correlation matches the ADC → frontend path (0.69 / 0.36 range / Doppler); the frontend's
-/// picks on noise are not independent per cell (neighbouring noise cells correlate), which a
-/// fully random pick (share 1: 0.46 / 0.26) overstates.
-const TDMA_RANDOM_SHARE: f64 = 0.26;
+/// How the frontend's TDMA fold picks on noise cells are modelled for a sensor with `n_tx` TX
+/// slots: (random share, range persistence). A cell's pick is arbitrary (uniform over the N_tx
+/// hypotheses) with probability `random share`, else the zero-fold hypothesis; with probability
+/// `range persistence` a cell instead repeats the pick of the cell one range bin nearer (same
+/// Doppler bin). The frontend's majority vote runs on cumulative overlap sums of noise that the
+/// range window correlates between neighbouring range bins, so its picks are not independent
+/// along range; along Doppler they nearly are. The two numbers are fitted per shipped sensor so
+/// that the lag-1 noise power correlation matches the ADC → frontend path (issue 11):
+///
+/// | sensor | N_tx | share | persistence | frontend (range / Doppler) | this model |
+/// |---|---:|---:|---:|---|---|
+/// | `compact` | 3 | 0.26 | 0 | 0.69 / 0.36 | 0.66 / 0.38 |
+/// | `radelft` | 12 | 0.72 | 0.22 | 0.30 / 0.09 | 0.31 / 0.09 |
+///
+/// A fully random independent pick (share 1, persistence 0) gives 0.46 / 0.26 on `compact` and
+/// 0.10 / 0.06 on `radelft`.
+pub(crate) fn tdma_pick_model(n_tx: usize) -> (f64, f64) {
+    // Between the two fitted sensors (4–7 TX slots, none shipped) the nearer fit is used.
+    if n_tx >= 8 {
+        (0.72, 0.22)
+    } else {
+        (0.26, 0.0)
+    }
+}
 
 /// Plans and buffers of the chain-filtered noise (built once per model).
 pub(crate) struct ChainNoise {
@@ -65,6 +83,10 @@ pub(crate) struct ChainNoise {
     n_tx: usize,
     /// w[p]·e^{−j2π·slot(p)·h/N_tx} for every hypothesis h (row-major, N_tx × M).
     tdma_window: Vec<Complex32>,
+    /// Share of random picks and their range persistence ([`tdma_pick_model`]).
+    pick_model: (f64, f64),
+    /// This frame's fold hypothesis per (kept range row, Doppler bin).
+    picks: Vec<u16>,
     seed: u64,
 }
 
@@ -121,6 +143,8 @@ impl ChainNoise {
                     })
                 })
                 .collect(),
+            pick_model: tdma_pick_model(n_tx.max(1)),
+            picks: Vec::new(),
             seed: 0,
         }
     }
@@ -170,6 +194,29 @@ impl ChainNoise {
                 }
             },
         );
+        // The frontend's fold pick per cell on noise: arbitrary with the model's share, else
+        // zero-fold; along range a pick repeats its nearer neighbour's with the persistence.
+        let (share, persist) = self.pick_model;
+        let nd_out = self.nd_out;
+        let n_tx = self.n_tx as u64;
+        self.picks.resize(nr_out * nd_out, 0);
+        let unit = |bits: u64| (bits >> 40) as f64 / (1u64 << 24) as f64;
+        for d in 0..nd_out {
+            let mut r = Xoshiro256pp::new(seed ^ 0x7D3A, d as u64);
+            let mut prev = 0u16;
+            for row in 0..nr_out {
+                let (a, b) = (r.next_u64(), r.next_u64());
+                let pick = if row > 0 && unit(a) < persist {
+                    prev
+                } else if unit(b) < share {
+                    ((b & 0xFFFF) % n_tx) as u16
+                } else {
+                    0
+                };
+                self.picks[row * nd_out + d] = pick;
+                prev = pick;
+            }
+        }
     }
 
     /// The noise of one kept range row, (Doppler, azimuth) row-major, into `out`
@@ -187,16 +234,11 @@ impl ChainNoise {
         let lines = &self.doppler_lines[row * m * nd_fft..(row + 1) * m * nd_fft];
         let a0 = (na_fft - na_out) / 2;
         for d in 0..self.nd_out {
-            // The frontend's TDMA correction picks a fold hypothesis per (range, Doppler) cell;
-            // on noise the pick is arbitrary, so each cell gets a random one: a per-slot phase
-            // e^{−j2π·s·h/N_tx} on its elements (this, not the windows, decorrelates noise
-            // between neighbouring range and Doppler bins after the frontend).
-            let bits = Xoshiro256pp::new(self.seed ^ 0x7D3A, (row * self.nd_out + d) as u64).next_u64();
-            let h = if ((bits >> 40) as f64) < TDMA_RANDOM_SHARE * (1u64 << 24) as f64 {
-                ((bits & 0xFFFF) % self.n_tx as u64) as usize
-            } else {
-                0
-            };
+            // The frontend's TDMA correction picks a fold hypothesis per (range, Doppler) cell
+            // (this frame's `picks`): a per-slot phase e^{−j2π·s·h/N_tx} on its elements (this,
+            // not the windows, decorrelates noise between neighbouring range and Doppler bins
+            // after the frontend).
+            let h = usize::from(self.picks[row * self.nd_out + d]);
             let w = &self.tdma_window[h * m..(h + 1) * m];
             for (p, v) in line.iter_mut().enumerate() {
                 *v = if p < m { lines[p * nd_fft + d] * w[p] } else { Complex32::default() };

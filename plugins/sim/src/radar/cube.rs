@@ -288,6 +288,7 @@ impl RadarModel {
             self.chain_noise.prepare(seed, self.params.noise_std_adc as f32, &self.plan.noise);
         }
         let chain_noise = &self.chain_noise;
+        let azimuth_error = self.azimuth_error.as_ref();
         let tables = &self.plan.noise;
         let row_len = nd_out * na_out;
         let (n_doppler, n_azimuth) = (self.sensor.doppler_fft_size, self.sensor.azimuth_fft_size);
@@ -370,6 +371,45 @@ impl RadarModel {
                             }
                             acc_re[b * na_out + col] = sr;
                             acc_im[b * na_out + col] = si;
+                        }
+                    }
+                }
+                if let Some(err) = azimuth_error {
+                    // Channel errors of the closed-form azimuth path, per Doppler bin with
+                    // signal strong enough for the error term to clear the PSF cutoff.
+                    let n = err.forward.len();
+                    let m = err.weight.len().min(n);
+                    for b in 0..nd_out {
+                        let cells = b * na_out..(b + 1) * na_out;
+                        let peak2 = acc_re[cells.clone()]
+                            .iter()
+                            .zip(&acc_im[cells.clone()])
+                            .fold(0f32, |a, (&r, &i)| a.max(r * r + i * i));
+                        if (peak2 as f64).sqrt() * err.level <= cutoff32 {
+                            continue;
+                        }
+                        line.clear();
+                        line.extend(
+                            acc_re[cells.clone()]
+                                .iter()
+                                .zip(&acc_im[cells.clone()])
+                                .map(|(&r, &i)| Complex32::new(r, i)),
+                        );
+                        line.resize(n, Complex32::default());
+                        let need = err.inverse.get_inplace_scratch_len().max(err.forward.get_inplace_scratch_len());
+                        if fft_scratch.len() < need {
+                            fft_scratch.resize(need, Complex32::default());
+                        }
+                        err.inverse.process_with_scratch(line, fft_scratch);
+                        for (p, z) in line.iter_mut().enumerate() {
+                            *z = if p < m { *z * err.weight[p] } else { Complex32::default() };
+                        }
+                        err.forward.process_with_scratch(line, fft_scratch);
+                        for ((r, i), z) in
+                            acc_re[cells.clone()].iter_mut().zip(acc_im[cells].iter_mut()).zip(line.iter())
+                        {
+                            *r += z.re;
+                            *i += z.im;
                         }
                     }
                 }

@@ -57,9 +57,15 @@
 //! |Σw²e^{j2πn/N}|²/(Σw²)² of 0.82 / 0.47 / 0.99 (range / Doppler / azimuth) on `compact`;
 //! the frontend's output of white ADC noise measures 0.68 / 0.34 / 0.99 (`radelft`: 0.30 /
 //! 0.09 / 0.92), lower in range and Doppler because its per-cell TDMA fold test puts an
-//! arbitrary per-slot phase on noise cells. The model draws such a pick for 26 % of the cells
-//! (fitted on `compact`: 0.69 / 0.35 / 0.99; on `radelft` only the azimuth value is matched,
-//! range/Doppler are printed by `tests/sim_frontend_agreement.rs`). The noise is added to the coherent signal **before**
+//! arbitrary per-slot phase on noise cells. The model draws such picks per frame
+//! (`chain_noise::tdma_pick_model`): a share of cells gets a uniformly random fold
+//! hypothesis, the others the zero fold, and along range a cell repeats its nearer
+//! neighbour's pick with a persistence (the frontend's vote runs on overlap sums that the
+//! range window correlates). Fitted per sensor against the ADC → frontend path
+//! (`tests/sim_frontend_agreement.rs`, every axis asserted within 0.05): `compact` share
+//! 0.26, no persistence (model 0.66 / 0.37 / 0.99 vs frontend 0.68 / 0.34 / 0.99);
+//! `radelft` share 0.72, persistence 0.22 (model 0.30 / 0.09 / 0.92 vs frontend 0.30 / 0.09 /
+//! 0.92). The noise is added to the coherent signal **before**
 //! the magnitude (never magnitudes added). [`NoiseModel::White`] keeps the older independent
 //! per-cell noise (same marginals).
 //!
@@ -70,8 +76,12 @@
 //! `radelft`'s 86-element array factor; an ego-attached leakage return at 0.3 m (zero Doppler,
 //! boresight) and an ADC DC offset (zero range, Doppler and angle), whose range sidelobes fall
 //! in the first kept rows (compact: 25 dB above the mean noise in row 0 at zero Doppler).
-//! **Limit:** on `radelft` at cube level (closed-form azimuth kernel) the channel errors are
-//! not applied (its ADC level has them); `compact` (array-domain azimuth) has them exactly.
+//! `compact` (array-domain azimuth) has the channel errors exactly in its element phasors. On
+//! `radelft` at cube level (closed-form azimuth kernel) they enter as an element-domain error
+//! term per (range, Doppler) cell with signal (`model.rs`, `AzimuthError`): the kernel row's
+//! inverse FFT gives the windowed element values, (g − 1) times them, forward FFT, added to
+//! the row — measured on one strong scatterer: far floor −37.7 dB at cube level and −37.7 dB
+//! through ADC → frontend, per-column difference p90 0.01 dB.
 //!
 //! # Cube level: the chain's PSF (phen. §3, recommendation 1)
 //! Each scatterer is placed directly in the complex cube as the exact response of the chain

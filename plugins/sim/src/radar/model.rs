@@ -4,7 +4,7 @@
     reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
 )]
 
-use num_complex::Complex64;
+use num_complex::{Complex32, Complex64};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -53,6 +53,34 @@ pub struct RadarModel {
     pub(crate) ula_channels: Vec<usize>,
     /// Chain-filtered cube noise (`NoiseModel::Chain`).
     pub(crate) chain_noise: ChainNoise,
+    /// Channel errors on the closed-form azimuth path (long ULAs: `radelft`): (g_p − 1)/N per
+    /// ULA element, with inverse and forward N-point azimuth FFTs; empty for an ideal sensor
+    /// or in array mode (where the errors are in the element phasors already).
+    pub(crate) azimuth_error: Option<AzimuthError>,
+}
+
+/// The channel-error term of the closed-form azimuth path. The ideal kernel row of one
+/// (range, Doppler) cell is X(k) = Σ_p u_p·e^{−j2πkp/N} over the N azimuth-FFT bins (output
+/// column = bin, element 0 as phase reference, as `AxisKernel` defines W), with u_p the
+/// windowed element values; with channel gains g_p the chain computes Σ_p g_p·u_p·e^{−j2πkp/N}.
+/// The difference E = DFT((g − 1)·u), with u = IDFT(X) restricted to the M elements, is added
+/// to the row. Exact but for the bins the crop drops (N − A of them, at end-fire, where the
+/// element pattern is low; they enter u as missing samples) and the kernel truncation; both
+/// only perturb the error term, which sits ≈ 35 dB under the peak.
+pub(crate) struct AzimuthError {
+    /// (g_p − 1)/N for the M ULA elements.
+    pub(crate) weight: Vec<Complex32>,
+    /// Error level relative to the row peak: √(Σ|g_p − 1|²w_p²)/Σw_p. Rows whose peak times
+    /// this is below the PSF noise cutoff are skipped.
+    pub(crate) level: f64,
+    pub(crate) inverse: std::sync::Arc<dyn rustfft::Fft<f32>>,
+    pub(crate) forward: std::sync::Arc<dyn rustfft::Fft<f32>>,
+}
+
+impl std::fmt::Debug for AzimuthError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AzimuthError").field("elements", &self.weight.len()).field("level", &self.level).finish()
+    }
 }
 
 /// Fixed complex channel gains: amplitude 10^(δa/20) and phase δφ, each Gaussian with the given
@@ -118,6 +146,35 @@ impl RadarModel {
             azimuth_kernel.win_len(azimuth_kernel.h_cap()),
             &ula_gains,
         );
+        let azimuth_error = if !plan.array_mode
+            && ula_gains.iter().any(|g| (g - Complex64::new(1.0, 0.0)).norm() > 1e-12)
+        {
+            let n = sensor.azimuth_fft_size;
+            let wa = {
+                let m1 = ula.len() as f64 - 1.0;
+                (0..ula.len())
+                    .map(|p| if m1 > 0.0 { 0.5 * (1.0 - (std::f64::consts::TAU * p as f64 / m1).cos()) } else { 1.0 })
+                    .collect::<Vec<f64>>()
+            };
+            let num: f64 =
+                ula_gains.iter().zip(&wa).map(|(g, w)| (g - Complex64::new(1.0, 0.0)).norm_sqr() * w * w).sum();
+            let den: f64 = wa.iter().sum();
+            let mut planner = rustfft::FftPlanner::<f32>::new();
+            Some(AzimuthError {
+                weight: ula_gains
+                    .iter()
+                    .map(|g| {
+                        let e = (g - Complex64::new(1.0, 0.0)) / n as f64;
+                        Complex32::new(e.re as f32, e.im as f32)
+                    })
+                    .collect(),
+                level: num.sqrt() / den.max(1e-300),
+                inverse: planner.plan_fft_inverse(n),
+                forward: planner.plan_fft_forward(n),
+            })
+        } else {
+            None
+        };
         let (nr_out, nd_out, na_out) = geometry.cube_shape();
         let chain_noise = ChainNoise::new(
             (sensor.samples_per_chirp, sensor.chirp_loops),
@@ -144,6 +201,7 @@ impl RadarModel {
             channel_gain,
             ula_channels: ula,
             chain_noise,
+            azimuth_error,
             sensor,
             geometry,
             params,

@@ -46,6 +46,10 @@ pub struct Scene {
     pub ego_route: Arc<Path>,
     /// Target cruise speed of the ego vehicle, m/s.
     pub ego_cruise_mps: f64,
+    /// Where the ego vehicle stops and for how long: stop lines before junctions, as
+    /// (arc length along `ego_route` of the stop line, m; wait, s). The ego's front bumper
+    /// halts at the line ([`EgoTrajectory::simulate_with_stops`](crate::ego::EgoTrajectory::simulate_with_stops)).
+    pub ego_stops: Vec<(f64, f64)>,
     layout: GridLayout,
     static_set: Arc<PrimSet>,
 }
@@ -99,7 +103,18 @@ impl Scene {
             push_prims(&mut prims, o, &o.state_at(0.0, &terrain));
         }
         let static_set = Arc::new(PrimSet::build(prims, layout));
-        Scene { preset, seed, terrain, objects, roads, ego_route, ego_cruise_mps, layout, static_set }
+        Scene {
+            preset,
+            seed,
+            terrain,
+            objects,
+            roads,
+            ego_route,
+            ego_cruise_mps,
+            ego_stops: Vec::new(),
+            layout,
+            static_set,
+        }
     }
 
     /// The world at time `t`, s.
@@ -115,6 +130,78 @@ impl Scene {
             dynamic_set: PrimSet::build(prims, self.layout),
             states,
         }
+    }
+
+    /// Move road users off collision courses with the ego vehicle: a moving object whose
+    /// footprint comes within `margin_m` (longitudinal, lateral) of the ego's body box at any
+    /// of the `(time, world ← vehicle pose)` samples gets its start offset `s0` shifted along
+    /// its path by ±12, ±24, … ±120 m, the first shift that is clear; one with no clear shift
+    /// keeps its course. Constant-speed actors know nothing of the ego, so without this a
+    /// crossing car can drive through the ego's bonnet at a junction (a frame whose LiDAR
+    /// sweep shows a car 1 m ahead across the whole field of view). `body` is the ego's box in
+    /// the vehicle frame, x (min, max) and y (min, max), m. Returns how many were shifted and
+    /// how many could not be cleared.
+    pub fn keep_clear_of_ego(
+        &mut self,
+        samples: &[(f64, nalgebra::Isometry3<f64>)],
+        body: ([f64; 2], [f64; 2]),
+        margin_m: (f64, f64),
+    ) -> (usize, usize) {
+        let (bx, by) =
+            ([body.0[0] - margin_m.0, body.0[1] + margin_m.0], [body.1[0] - margin_m.1, body.1[1] + margin_m.1]);
+        // Inverse ego poses once: vehicle ← world, planar.
+        let inv: Vec<(f64, [f64; 2], f64, f64)> = samples
+            .iter()
+            .map(|(t, pose)| {
+                let (_, _, yaw) = pose.rotation.euler_angles();
+                (*t, [pose.translation.x, pose.translation.y], yaw.cos(), yaw.sin())
+            })
+            .collect();
+        let (mut shifted, mut stuck) = (0, 0);
+        for i in 0..self.objects.len() {
+            let Motion::Path { s0, .. } = self.objects[i].motion else { continue };
+            let outline = footprint(&self.objects[i].parts);
+            let hits = |o: &Object| {
+                inv.iter().any(|&(t, origin, c, sn)| {
+                    let st = o.state_at(t, &self.terrain);
+                    let (oc, os) = (st.yaw.cos(), st.yaw.sin());
+                    outline.iter().any(|q| {
+                        let w = [
+                            st.position[0] + oc * q[0] - os * q[1] - origin[0],
+                            st.position[1] + os * q[0] + oc * q[1] - origin[1],
+                        ];
+                        let v = [c * w[0] + sn * w[1], -sn * w[0] + c * w[1]];
+                        v[0] >= bx[0] && v[0] <= bx[1] && v[1] >= by[0] && v[1] <= by[1]
+                    })
+                })
+            };
+            if !hits(&self.objects[i]) {
+                continue;
+            }
+            let mut cleared = false;
+            for k in 1..=10 {
+                for sign in [1.0, -1.0] {
+                    let mut trial = self.objects[i].clone();
+                    if let Motion::Path { s0: ref mut start, .. } = trial.motion {
+                        *start = s0 + sign * 12.0 * k as f64;
+                    }
+                    if !hits(&trial) {
+                        self.objects[i] = trial;
+                        cleared = true;
+                        break;
+                    }
+                }
+                if cleared {
+                    break;
+                }
+            }
+            if cleared {
+                shifted += 1;
+            } else {
+                stuck += 1;
+            }
+        }
+        (shifted, stuck)
     }
 
     /// Number of primitives of static objects.
@@ -140,4 +227,43 @@ fn push_prims(out: &mut Vec<PlacedPrim>, o: &Object, state: &ObjectState) {
         let shape = place_part(part, state);
         out.push(PlacedPrim { shape, aabb: shape.aabb(), object: o.id, class: part.class, material: part.material });
     }
+}
+
+/// Points on an object's planar outline (object frame): box corners and edge midpoints,
+/// cylinder and sphere rims at four headings.
+fn footprint(parts: &[Part]) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    for p in parts {
+        match p.shape {
+            Shape::Box { centre, half, yaw } => {
+                let (sn, c) = yaw.sin_cos();
+                for (u, v) in [
+                    (-1.0, -1.0),
+                    (-1.0, 0.0),
+                    (-1.0, 1.0),
+                    (0.0, 1.0),
+                    (1.0, 1.0),
+                    (1.0, 0.0),
+                    (1.0, -1.0),
+                    (0.0, -1.0),
+                ] {
+                    let (x, y) = (u * half[0], v * half[1]);
+                    out.push([centre[0] + c * x - sn * y, centre[1] + sn * x + c * y]);
+                }
+            }
+            Shape::Cylinder { centre, radius, .. } => {
+                out.extend(
+                    [[radius, 0.0], [0.0, radius], [-radius, 0.0], [0.0, -radius]]
+                        .map(|d| [centre[0] + d[0], centre[1] + d[1]]),
+                );
+            }
+            Shape::Sphere { centre, radius } => {
+                out.extend(
+                    [[radius, 0.0], [0.0, radius], [-radius, 0.0], [0.0, -radius]]
+                        .map(|d| [centre[0] + d[0], centre[1] + d[1]]),
+                );
+            }
+        }
+    }
+    out
 }

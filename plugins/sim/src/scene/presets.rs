@@ -132,24 +132,27 @@ pub struct SceneParams {
     /// Multiplier of static object densities (1 = the preset's own), ≥ 0.
     pub object_density: f64,
     /// Multiplier of moving-actor densities (cars ahead and oncoming, cross traffic,
-    /// pedestrians, cyclists), ≥ 0; 1 = the presets' own base rates (default). The shipped
-    /// models were trained at 3 (`training/sim_data.json`), where a road user is in front of the
-    /// radar in most urban frames.
+    /// pedestrians, cyclists), ≥ 0; 1 = the presets' own base rates. Default 3 (the world the
+    /// shipped models were trained on, `training/sim_data.json`): a road user is in front of
+    /// the radar in most urban frames.
     pub actor_density: f64,
     /// Length of the ego route, m (> 0); the source sizes it from the frame count when it
     /// builds the scene.
     pub route_length_m: f64,
     /// Start the route at a random point of its first straight instead of its beginning
-    /// (default false). The shipped models' world (`training/sim_data.json`) sets it: seeds
-    /// then differ far more (mean per-column profile correlation 0.68 → 0.15 between seeds 0
-    /// and 1), but junction-traffic's LiDAR labels agree with the simulator truth on 96.8 % of
-    /// columns, below the 98 % that `tests/labels_on_sim.rs` holds for the default world.
+    /// (default true). Seeds then differ far more: mean per-column first-return profile
+    /// correlation between seeds 0 and 1 of the compact 7 × 100 set 0.68 without, 0.17 with
+    /// (`radar-ogm baselines --compare`). Without it every recording starts at the beginning
+    /// of a long straight. Road users yield to the ego
+    /// ([`Scene::keep_clear_of_ego`](super::Scene::keep_clear_of_ego)); before they did, a
+    /// crossing car could drive through the ego's bonnet at a random-phase junction, and
+    /// junction-traffic's labels fell to 96.8 % agreement with the simulator truth.
     pub random_start_phase: bool,
 }
 
 impl Default for SceneParams {
     fn default() -> Self {
-        SceneParams { object_density: 1.0, actor_density: 1.0, route_length_m: 400.0, random_start_phase: false }
+        SceneParams { object_density: 1.0, actor_density: 3.0, route_length_m: 400.0, random_start_phase: true }
     }
 }
 
@@ -400,6 +403,9 @@ fn route_segments(p: Preset, length: f64, random_start_phase: bool, rng: &mut Ch
     }
     segs
 }
+
+/// Probability that the ego stops at a junction (stop line, then 2–8 s of cross traffic).
+const STOP_PROBABILITY: f64 = 0.5;
 
 /// Length of one layout segment, m.
 const SEGMENT_M: f64 = 100.0;
@@ -1040,5 +1046,31 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     if b.objects.is_empty() {
         return Err(SimError::EmptyScene { preset: preset.name().to_string() });
     }
-    Ok(Scene::assemble(preset, seed, terrain, b.objects, roads, ego_route, sp.cruise))
+    // Stop lines: at a junction the ego waits for the cross traffic with probability
+    // `STOP_PROBABILITY`, 2–8 s, its bumper 1.5 m before the cross road's sidewalk. A separate
+    // stream, so that the stops leave every other draw of the scene as it was.
+    let mut stop_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5709_5709);
+    let mut ego_stops = Vec::new();
+    for &sj in &junctions {
+        if !stop_rng.gen_bool(STOP_PROBABILITY) {
+            continue;
+        }
+        let wait = stop_rng.gen_range(1.5..4.0);
+        // The junction's arc length along the ego's lane (offset paths differ in bends).
+        let jp = centre.at(sj).position;
+        let (mut best, mut best_d) = (sj, f64::INFINITY);
+        let mut s = (sj - 40.0).max(0.0);
+        while s <= (sj + 40.0).min(ego_route.length()) {
+            let q = ego_route.at(s).position;
+            let d = (q[0] - jp[0]).hypot(q[1] - jp[1]);
+            if d < best_d {
+                (best, best_d) = (s, d);
+            }
+            s += 0.25;
+        }
+        ego_stops.push((best - cross_half - sp.sidewalk - 1.5, wait));
+    }
+    let mut scene = Scene::assemble(preset, seed, terrain, b.objects, roads, ego_route, sp.cruise);
+    scene.ego_stops = ego_stops;
+    Ok(scene)
 }
