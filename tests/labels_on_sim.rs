@@ -311,8 +311,8 @@ fn miss_causes_per_preset() {
         }
         // Measured on the default run (mixed, 6 frames, seed 11): 5 of 324 columns, 3 tree
         // crowns truly above 2.5 m but inside the band above our plane and 2 kerbs kept as
-        // obstacles — so the checks below have misses to count. (Open road, the default until
-        // the world of issue 11's stop 13, has none left in its first 6 frames.)
+        // obstacles — so the checks below have misses to count. (Open road, the default run
+        // before, has none left in its first 6 frames in today's world.)
         if default_run {
             assert!(misses > 0, "the default run should meet disagreeing columns to classify");
         }
