@@ -14,6 +14,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CI=true
+# A cold run needs about 25 GB on the build disk (target/ ≈ 17 GB with the fuzz build, .venv
+# ≈ 6 GB with PyTorch's wheels); with less, pip or rustc fail midway with an I/O error that does
+# not say why. Say it first (a warning: a warm checkout needs far less).
+avail_kb=$(df -Pk . | awk 'NR == 2 { print $4 }')
+if [ -n "$avail_kb" ] && [ "$avail_kb" -lt $((25 * 1024 * 1024)) ]; then
+  echo "warning: $((avail_kb / 1024 / 1024)) GB free on the build disk ($(df -P . | awk 'NR == 2 { print $6 }')); a cold run needs about 25 GB" >&2
+fi
 ./scripts/setup-python.sh
 export RADAR_OGM_PYTHON="$PWD/.venv/bin/python"
 export RADAR_OGM_METRICS_FIXTURES="$PWD/target/metrics-fixtures"
