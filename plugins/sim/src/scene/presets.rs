@@ -7,8 +7,8 @@
 //! |---|---|---|---|
 //! | 1 | `open-road` | train | rural road, guard rail, sparse poles: long views, many no-hit columns |
 //! | 2 | `suburban-trees` | validation | curves, tree rows, hedges, detached houses set back |
-//! | 3 | `urban-canyon` | train | continuous facades, parked cars both sides, pedestrians |
-//! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, trees, fences, low buildings |
+//! | 3 | `urban-canyon` | train | continuous facades, parked cars both sides, pedestrians, cross streets every ~130 m |
+//! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, trees, fences that come and go, low buildings |
 //! | 5 | `parking-lot` | train | rows of parked cars, lamp posts, slow ego |
 //! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings |
 //! | 7 | `mixed` | train | all of the above in turn |
@@ -198,6 +198,8 @@ struct Spec {
     cars_ahead_per_100m: f64,
     cars_oncoming_per_100m: f64,
     junction_spacing: Option<f64>,
+    /// Range of the first junction's arc length along the route, m.
+    first_junction_m: [f64; 2],
     cross_traffic: usize,
     cruise: f64,
     grade: f64,
@@ -235,6 +237,7 @@ fn spec(p: Preset) -> Spec {
         cars_ahead_per_100m: 0.3,
         cars_oncoming_per_100m: 0.8,
         junction_spacing: None,
+        first_junction_m: [40.0, 70.0],
         cross_traffic: 0,
         cruise: 9.0,
         grade: 0.01,
@@ -295,6 +298,10 @@ fn spec(p: Preset) -> Spec {
             hw_range: [2.5, 4.5],
             setback_range: [0.0, 4.0],
             empty_side_prob: 0.1,
+            // Cross streets of a city block grid (no cross traffic of their own), the first
+            // anywhere in the first block.
+            junction_spacing: Some(130.0),
+            first_junction_m: [40.0, 170.0],
             ..base
         },
         Preset::CampusCyclists => Spec {
@@ -612,7 +619,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     // Junction positions along the route (cross roads perpendicular to it).
     let mut junctions = Vec::new();
     if let Some(spacing) = sp.junction_spacing {
-        let mut s = rng.gen_range(40.0..70.0);
+        let mut s = rng.gen_range(sp.first_junction_m[0]..sp.first_junction_m[1]);
         while s < total - 30.0 {
             junctions.push(s);
             s += spacing * rng.gen_range(0.8..1.2);
@@ -840,11 +847,16 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
                 s += 4.0;
             }
         }
-        // Fences (5 m panels).
+        // Fences (5 m panels), per 100 m segment: present on a side with probability 0.75, at the preset's
+        // offset ±40 % (a campus fence at 5.4–12.6 m, not always at 9 m), with 20 % of panels
+        // missing (gates, gaps).
         if let Some(off) = sp.fence_offset {
+            let runs: Vec<(bool, f64)> =
+                (0..n_seg).map(|_| (rng.gen_bool(0.75), off * rng.gen_range(0.6..1.4))).collect();
             let mut s = 0.0;
             while s < total {
-                if clear(s, 2.0) && rng.gen_bool((0.8 * od).min(1.0)) {
+                let (present, off) = runs[seg_of(s)];
+                if present && clear(s, 2.0) && rng.gen_bool((0.8 * od).min(1.0)) {
                     let (p, h) = along(&centre, s + 2.5, side * (edge_at(s, side) + off));
                     b.add_static(
                         ObjectClass::Fence,
