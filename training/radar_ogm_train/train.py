@@ -301,6 +301,10 @@ class Trainer:
     # ---- the loop ------------------------------------------------------------------------
     def fit(self) -> list[dict]:
         epochs = int(self.cfg["epochs"])
+        if self.rank == 0 and not self.history:
+            # A fresh run (not resumed) in a used folder starts its own per-epoch log instead of
+            # appending to the previous run's lines.
+            (self.out / "log.jsonl").unlink(missing_ok=True)
         while self.epoch < epochs:
             if self.budget_exceeded(0.0):
                 break

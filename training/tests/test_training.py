@@ -51,6 +51,19 @@ def test_twenty_steps_lower_the_loss(dataset, tmp_path):
     assert log[0]["epoch"] == 0 and "val_miou" in log[0] and (tmp_path / "curves.png").stat().st_size > 1000
 
 
+def test_a_fresh_run_in_a_used_folder_starts_its_own_log(dataset, tmp_path):
+    cfg = tiny_cfg(epochs=2, steps_per_epoch=2)
+    Trainer(cfg, dataset, tmp_path, quiet=True).fit()
+    Trainer(cfg, dataset, tmp_path, quiet=True).fit()
+    epochs = [json.loads(l)["epoch"] for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert epochs == [0, 1], epochs
+    resumed = Trainer(dict(cfg, epochs=3), dataset, tmp_path, quiet=True)
+    assert resumed.resume()
+    resumed.fit()
+    epochs = [json.loads(l)["epoch"] for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert epochs == [0, 1, 2], epochs
+
+
 def test_loso_fold_selects_the_split(dataset, tmp_path):
     tr = Trainer(tiny_cfg(loso_fold=5), dataset, tmp_path, quiet=True)
     assert tr.split == {"train": [1, 2, 3, 4, 5], "val": [7], "test": [6]}
