@@ -296,3 +296,71 @@ fn scene_numbers_and_split_follow_radelft() {
     }
     let _ = HitTarget::Ground;
 }
+
+/// World points on the low outline of a static object's parts (boxes every ≤ 0.5 m, cylinder
+/// and sphere rims), skipping parts that start above 2.5 m (crowns, sign plates).
+fn low_outline(o: &radar_ogm_sim::scene::Object) -> Vec<[f64; 2]> {
+    use radar_ogm_sim::scene::{Motion, Shape};
+    let Motion::Static { position, yaw } = o.motion else { return Vec::new() };
+    let (sy, cy) = yaw.sin_cos();
+    let world = |x: f64, y: f64| [position[0] + cy * x - sy * y, position[1] + sy * x + cy * y];
+    let mut out = Vec::new();
+    for part in &o.parts {
+        match part.shape {
+            Shape::Box { centre, half, yaw: py } if centre[2] - half[2] <= 2.5 => {
+                let (sp, cp) = py.sin_cos();
+                let n = |l: f64| (4.0 * l).ceil().max(1.0) as usize;
+                for (nu, nv) in [(n(half[0]), 1), (1, n(half[1]))] {
+                    for i in 0..=nu {
+                        for j in 0..=nv {
+                            let u = -half[0] + 2.0 * half[0] * i as f64 / nu as f64;
+                            let v = -half[1] + 2.0 * half[1] * j as f64 / nv as f64;
+                            out.push(world(centre[0] + cp * u - sp * v, centre[1] + sp * u + cp * v));
+                        }
+                    }
+                }
+            }
+            Shape::Cylinder { centre, radius, z0, .. } if z0 <= 2.5 => {
+                for d in [[radius, 0.0], [0.0, radius], [-radius, 0.0], [0.0, -radius]] {
+                    out.push(world(centre[0] + d[0], centre[1] + d[1]));
+                }
+            }
+            Shape::Sphere { centre, radius } if centre[2] - radius <= 2.5 => {
+                for d in [[radius, 0.0], [0.0, radius], [-radius, 0.0], [0.0, -radius]] {
+                    out.push(world(centre[0] + d[0], centre[1] + d[1]));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn nothing_static_stands_in_the_middle_of_the_road() {
+    // Objects are placed by lateral offset from the centreline; on the inside of a bend sharper
+    // than the offset they used to land across the road (suburban seed 3: a tree 0.8 m from the
+    // centreline, kerbs at 1.8 m). Every half-width is ≥ 2.5 m and an object may reach 0.5 m onto
+    // the carriageway's edge, so nothing low comes within 2 m of the centreline.
+    let mut checked = 0;
+    for preset in Preset::ALL {
+        for seed in 0..4 {
+            let scene = generate(preset, seed, &params(1000.0)).unwrap();
+            let centre = &scene.roads[0].centreline;
+            for o in &scene.objects {
+                for p in low_outline(o) {
+                    checked += 1;
+                    let d = centre.distance_to(p);
+                    assert!(
+                        d >= 2.0,
+                        "{} seed {seed}: {:?} #{} reaches {d:.2} m from the road's centreline at {p:?}",
+                        preset.name(),
+                        o.class,
+                        o.id
+                    );
+                }
+            }
+        }
+    }
+    assert!(checked > 100_000, "only {checked} outline points checked");
+}

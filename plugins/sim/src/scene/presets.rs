@@ -10,13 +10,14 @@
 //! | 3 | `urban-canyon` | train | continuous facades, parked cars both sides, pedestrians, cross streets every ~130 m |
 //! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, trees, fences that come and go, low buildings |
 //! | 5 | `parking-lot` | train | rows of parked cars, lamp posts, slow ego |
-//! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings |
+//! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings, dense traffic (cars ahead at about the ego's speed, many oncoming), half the sides unbuilt |
 //! | 7 | `mixed` | train | all of the above in turn |
 #![allow(
     clippy::indexing_slicing,
     reason = "the simulator indexes buffers it allocates from a validated SimConfig (`SimConfig::validate`; fuzzed by `json_configs`); it reads no untrusted files"
 )]
 
+use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 
@@ -197,6 +198,8 @@ struct Spec {
     cyclists_per_100m: f64,
     cars_ahead_per_100m: f64,
     cars_oncoming_per_100m: f64,
+    /// Speed range of the cars ahead as a fraction of the cruise speed (plus 0.5 m/s).
+    ahead_speed: [f64; 2],
     junction_spacing: Option<f64>,
     /// Range of the first junction's arc length along the route, m.
     first_junction_m: [f64; 2],
@@ -236,6 +239,7 @@ fn spec(p: Preset) -> Spec {
         cyclists_per_100m: 0.0,
         cars_ahead_per_100m: 0.3,
         cars_oncoming_per_100m: 0.8,
+        ahead_speed: [1.05, 1.3],
         junction_spacing: None,
         first_junction_m: [40.0, 70.0],
         cross_traffic: 0,
@@ -340,20 +344,25 @@ fn spec(p: Preset) -> Spec {
             hw_range: [3.0, 7.0],
             ..base
         },
+        // A busy street of junctions: 1.4 cars ahead (at about the ego's speed, so they stay in
+        // view) and 2.4 oncoming per 100 m before the actor-density factor (urban canyon: 0.5
+        // and 1.5), and open sides (built with probability 0.58, set back 1–19 m): traffic
+        // rather than facades makes many first returns, which a per-column prior cannot know.
         Preset::JunctionTraffic => Spec {
             buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.25)),
             parked_per_100m: 5.0,
             pole_spacing: Some(25.0),
             peds_per_100m: 2.0,
             cyclists_per_100m: 1.0,
-            cars_ahead_per_100m: 0.4,
-            cars_oncoming_per_100m: 1.2,
+            cars_ahead_per_100m: 1.4,
+            cars_oncoming_per_100m: 2.4,
+            ahead_speed: [0.9, 1.15],
             junction_spacing: Some(90.0),
             cross_traffic: 3,
             cruise: 8.0,
             hw_range: [3.0, 7.0],
-            setback_range: [0.0, 16.0],
-            empty_side_prob: 0.35,
+            setback_range: [1.0, 19.0],
+            empty_side_prob: 0.42,
             ..base
         },
         Preset::Mixed => Spec {
@@ -487,6 +496,101 @@ fn roadside_object(b: &mut Builder, rng: &mut ChaCha8Rng, p: [f64; 2], h: f64) {
                 0.0,
             );
         }
+    }
+}
+
+/// The road centreline's sample points in square cells, to find the nearest one fast.
+struct RoadGuard {
+    /// (cell x, cell y) → (point, arc length, heading).
+    cells: HashMap<(i64, i64), Vec<([f64; 2], f64, f64)>>,
+}
+
+/// Cell size of [`RoadGuard`], m: at least the widest half-width a segment draws.
+const GUARD_CELL_M: f64 = 8.0;
+/// How far a static object may reach onto the carriageway's edge, m (a parked van's nose).
+const GUARD_TOLERANCE_M: f64 = 0.5;
+/// Parts whose bottom is above this height (tree crowns, sign plates) may overhang the road, m.
+const GUARD_CLEARANCE_M: f64 = 2.5;
+
+impl RoadGuard {
+    fn new(centre: &Path) -> RoadGuard {
+        let mut cells: HashMap<(i64, i64), Vec<([f64; 2], f64, f64)>> = HashMap::new();
+        let len = centre.length();
+        let mut s = 0.0;
+        while s <= len {
+            let p = centre.at(s);
+            cells.entry(Self::key(p.position)).or_default().push((p.position, s, p.heading));
+            s += 0.5;
+        }
+        RoadGuard { cells }
+    }
+
+    fn key(p: [f64; 2]) -> (i64, i64) {
+        ((p[0] / GUARD_CELL_M).floor() as i64, (p[1] / GUARD_CELL_M).floor() as i64)
+    }
+
+    /// Whether world point `q` lies on the carriageway, more than [`GUARD_TOLERANCE_M`] inside
+    /// that side's half-width at the nearest centreline point (parked cars may touch the edge).
+    fn on_road(&self, q: [f64; 2], hw_at: &dyn Fn(f64, f64) -> f64) -> bool {
+        let (kx, ky) = Self::key(q);
+        let mut best: Option<(f64, f64, f64, [f64; 2])> = None;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &(p, s, h) in self.cells.get(&(kx + dx, ky + dy)).map(Vec::as_slice).unwrap_or(&[]) {
+                    let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+                    if best.is_none_or(|b| d < b.0) {
+                        best = Some((d, s, h, p));
+                    }
+                }
+            }
+        }
+        let Some((d, s, h, p)) = best else { return false };
+        // Left of the direction of travel is side +1.
+        let side = if h.cos() * (q[1] - p[1]) - h.sin() * (q[0] - p[0]) >= 0.0 { 1.0 } else { -1.0 };
+        d < hw_at(s, side) - GUARD_TOLERANCE_M
+    }
+
+    /// Whether a static object's low parts (their outline sampled every ≤ 1 m) reach onto the
+    /// carriageway.
+    fn intrudes(&self, parts: &[Part], position: [f64; 2], yaw: f64, hw_at: &dyn Fn(f64, f64) -> f64) -> bool {
+        let (sy, cy) = yaw.sin_cos();
+        let world = |x: f64, y: f64| [position[0] + cy * x - sy * y, position[1] + sy * x + cy * y];
+        parts.iter().any(|part| match part.shape {
+            Shape::Box { centre, half, yaw: py } => {
+                if centre[2] - half[2] > GUARD_CLEARANCE_M {
+                    return false;
+                }
+                let (sp, cp) = py.sin_cos();
+                let n = |l: f64| (2.0 * l).ceil().max(1.0) as usize;
+                let (nx, ny) = (n(half[0]), n(half[1]));
+                let mut pts = Vec::with_capacity(2 * (nx + ny) + 1);
+                pts.push((0.0, 0.0));
+                for i in 0..=nx {
+                    let u = -half[0] + 2.0 * half[0] * i as f64 / nx as f64;
+                    pts.push((u, -half[1]));
+                    pts.push((u, half[1]));
+                }
+                for j in 0..=ny {
+                    let v = -half[1] + 2.0 * half[1] * j as f64 / ny as f64;
+                    pts.push((-half[0], v));
+                    pts.push((half[0], v));
+                }
+                pts.iter()
+                    .any(|&(u, v)| self.on_road(world(centre[0] + cp * u - sp * v, centre[1] + sp * u + cp * v), hw_at))
+            }
+            Shape::Cylinder { centre, radius, z0, .. } => {
+                z0 <= GUARD_CLEARANCE_M
+                    && [[0.0, 0.0], [radius, 0.0], [0.0, radius], [-radius, 0.0], [0.0, -radius]]
+                        .iter()
+                        .any(|d| self.on_road(world(centre[0] + d[0], centre[1] + d[1]), hw_at))
+            }
+            Shape::Sphere { centre, radius } => {
+                centre[2] - radius <= GUARD_CLEARANCE_M
+                    && [[0.0, 0.0], [radius, 0.0], [0.0, radius], [-radius, 0.0], [0.0, -radius]]
+                        .iter()
+                        .any(|d| self.on_road(world(centre[0] + d[0], centre[1] + d[1]), hw_at))
+            }
+        })
     }
 }
 
@@ -1008,7 +1112,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
     // the rest anywhere along the route.
     let n_ahead = per(sp.cars_ahead_per_100m);
     for k in 0..n_ahead {
-        let speed = sp.cruise * rng.gen_range(1.05..1.3) + 0.5;
+        let speed = sp.cruise * rng.gen_range(sp.ahead_speed[0]..sp.ahead_speed[1]) + 0.5;
         let s0 = if k == 0 { rng.gen_range(25.0..45.0) } else { rng.gen_range(25.0..total) };
         let (l, w, h) = vehicle_dims(&mut rng, 0.25);
         b.add(ObjectClass::Car, car_parts(l, w, h), Motion::Path { path: same.clone(), s0, speed });
@@ -1052,6 +1156,20 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             let walk = centre.offset(side * (edge + rng.gen_range(0.3..1.0) * (0.5 + sp.sidewalk.max(1.5))));
             let path = if rng.gen_bool(0.5) { walk } else { walk.reversed() };
             b.add(ObjectClass::Pedestrian, pedestrian_parts(), Motion::Path { path: Arc::new(path), s0: s, speed });
+        }
+    }
+
+    // Nothing static stands on the carriageway: an object placed by lateral offset on the
+    // inside of a bend sharper than its offset would otherwise land across the road.
+    let guard = RoadGuard::new(&centre);
+    let before = b.objects.len();
+    b.objects.retain(|o| match o.motion {
+        Motion::Static { position, yaw } => !guard.intrudes(&o.parts, position, yaw, &hw_at),
+        _ => true,
+    });
+    if b.objects.len() != before {
+        for (i, o) in b.objects.iter_mut().enumerate() {
+            o.id = i as u32;
         }
     }
 
