@@ -499,10 +499,13 @@ fn roadside_object(b: &mut Builder, rng: &mut ChaCha8Rng, p: [f64; 2], h: f64) {
     }
 }
 
+/// A centreline sample: point, arc length, heading.
+type CentreSample = ([f64; 2], f64, f64);
+
 /// The road centreline's sample points in square cells, to find the nearest one fast.
 struct RoadGuard {
-    /// (cell x, cell y) → (point, arc length, heading).
-    cells: HashMap<(i64, i64), Vec<([f64; 2], f64, f64)>>,
+    /// (cell x, cell y) → the samples in that cell.
+    cells: HashMap<(i64, i64), Vec<CentreSample>>,
 }
 
 /// Cell size of [`RoadGuard`], m: at least the widest half-width a segment draws.
@@ -514,7 +517,7 @@ const GUARD_CLEARANCE_M: f64 = 2.5;
 
 impl RoadGuard {
     fn new(centre: &Path) -> RoadGuard {
-        let mut cells: HashMap<(i64, i64), Vec<([f64; 2], f64, f64)>> = HashMap::new();
+        let mut cells: HashMap<(i64, i64), Vec<CentreSample>> = HashMap::new();
         let len = centre.length();
         let mut s = 0.0;
         while s <= len {
