@@ -32,7 +32,8 @@
 //!   sparse far structure (tree lines, field hedges, farm buildings; rails at 1.5–8 m that
 //!   come and go); the urban canyon has cross streets every ≈ 130 m, the first anywhere in
 //!   its first block; campus and parking-lot fences are present per segment and side with
-//!   probability ¾, at the preset's offset ±40 %.
+//!   probability ¾, at the preset's offset ±40 % (the campus' lawns: its fence 16 m from the
+//!   kerb, trees every 20 m).
 //! - **Radar-side structure**: facades as discrete 0–10 dBsm centres every 1–3 m over the
 //!   diffuse σ0; fence and rail posts 0–10 dBsm; road clutter modulated by a world-fixed
 //!   log-normal field (≈ 4 dB rms) plus 0–10 dBsm strong road points; every phase and

@@ -8,7 +8,7 @@
 //! | 1 | `open-road` | train | rural road, guard rail, sparse poles: long views, many no-hit columns |
 //! | 2 | `suburban-trees` | validation | curves, tree rows, hedges, detached houses set back |
 //! | 3 | `urban-canyon` | train | continuous facades, parked cars both sides, pedestrians, cross streets every ~130 m |
-//! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, trees, fences that come and go, low buildings |
+//! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, open lawns: sparse trees, fences far back that come and go, low buildings |
 //! | 5 | `parking-lot` | train | rows of parked cars, lamp posts, slow ego |
 //! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings, dense traffic (cars ahead at about the ego's speed, many oncoming), half the sides unbuilt |
 //! | 7 | `mixed` | train | all of the above in turn |
@@ -308,11 +308,14 @@ fn spec(p: Preset) -> Spec {
             first_junction_m: [40.0, 170.0],
             ..base
         },
+        // Open lawns between the road and the buildings: the fence stands 16 m from the kerb
+        // and trees every 20 m, so long side columns are common (the thesis' scene 4 is its
+        // second hardest held-out scene, 6.50 m).
         Preset::CampusCyclists => Spec {
             buildings: Some((14.0, [20.0, 40.0], 15.0, [6.0, 12.0], 0.3)),
-            tree_spacing: Some(14.0),
+            tree_spacing: Some(20.0),
             tree_offset: 5.0,
-            fence_offset: Some(9.0),
+            fence_offset: Some(16.0),
             pole_spacing: Some(25.0),
             peds_per_100m: 5.0,
             cyclists_per_100m: 6.0,
@@ -955,7 +958,7 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
             }
         }
         // Fences (5 m panels), per 100 m segment: present on a side with probability 0.75, at the preset's
-        // offset ±40 % (a campus fence at 5.4–12.6 m, not always at 9 m), with 20 % of panels
+        // offset ±40 % (a campus fence at 9.6–22.4 m, not always at 16 m), with 20 % of panels
         // missing (gates, gaps).
         if let Some(off) = sp.fence_offset {
             let runs: Vec<(bool, f64)> =
