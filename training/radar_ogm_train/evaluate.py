@@ -37,7 +37,7 @@ def load_model(path: str, geometry) -> torch.nn.Module:
     mc = ck["config"]["model"]
     if mc.get("kind") == "temporal":
         m = TemporalModel(geometry, mc.get("encoder", "dse"), tuple(mc.get("widths")), mc.get("enc_channels", 16),
-                          mc.get("cat_channels"), mc.get("frames", 3))
+                          mc.get("cat_channels"), mc.get("frames", 3), mc.get("head", "softmax"))
     else:
         m = build_model(mc, geometry)
     m.load_state_dict(ck["model"])

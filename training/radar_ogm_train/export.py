@@ -79,6 +79,15 @@ def export_onnx(model: nn.Module, kind: str, example: torch.Tensor, path: str | 
         torch.onnx.export(model, (example,), str(path), input_names=ins, output_names=outs, opset_version=OPSET,
                           dynamic_axes=dyn, dynamo=False, do_constant_folding=True)
     m = onnx.load(str(path))
+    # Declare the output's static dimensions (all but the batch axis) in the graph: the exporter
+    # leaves them symbolic, and consumers (onnxruntime's session metadata, the Rust plugin's
+    # shape check) otherwise depend on how far shape inference gets through the head's ops.
+    for out_info, dims in ((m.graph.output[0], ref.shape),):
+        shape = out_info.type.tensor_type.shape
+        for i, d in enumerate(shape.dim):
+            if i > 0:
+                d.ClearField("dim_param")
+                d.dim_value = int(dims[i])
     if m.ir_version > MAX_IR:
         m.ir_version = MAX_IR
     opset = max(o.version for o in m.opset_import if o.domain in ("", "ai.onnx"))

@@ -13,7 +13,9 @@ First-return head (`FirstReturnHead`, eq. 3.27): the range axis is **not pooled*
 range logits: a 1×1 conv gives one logit per (range, azimuth) cell, the logit of "first return
 at range r of column θ". The **no-hit** logit of column θ comes from the column's features
 reduced over range (mean and max over the R physical rows of each channel), then a 2-layer
-MLP (2C → C → 1). Output (N, A, R+1), last entry no-hit.
+MLP (2C → C → 1). Output (N, A, R+1), last entry no-hit. That is `head: "softmax"` (the
+default). `head: "hazard"` reads the same per-cell logit as the hazard of a discrete-time
+survival model and outputs log-probabilities (`FirstReturnHead`); both keep the ONNX contract.
 """
 
 from __future__ import annotations
@@ -285,29 +287,71 @@ class UNet3Plus(nn.Module):
         return d[0]
 
 
-class FirstReturnHead(nn.Module):
-    """(N, C, R, A) features → (N, A, R+1) first-return logits (module docs)."""
+HEADS = ("softmax", "hazard")
+HAZARD_FLOOR = -80.0
 
-    def __init__(self, channels: int):
+
+def _log_sigmoid(x: torch.Tensor) -> torch.Tensor:
+    """log σ(x) = min(x, 0) − log(1 + e^−|x|), finite for every finite x. (`F.logsigmoid` is
+    exported to ONNX as Log(Sigmoid(x)), which is −inf once σ(x) underflows, x < −88 in f32.)"""
+    return x.clamp(max=0) - torch.log1p(torch.exp(-x.abs()))
+
+
+class FirstReturnHead(nn.Module):
+    """(N, C, R, A) features → (N, A, R+1) first-return logits (module docs).
+
+    `head="softmax"`: the per-cell logits and the pooled no-hit logit are the scores; the
+    distribution is their softmax over the R+1 entries of a column.
+
+    `head="hazard"` (discrete-time survival): the per-cell logit s_r is the logit of
+    h_r = P(first return at r | nothing before r), and the scores are the log-probabilities
+    log p_r = log h_r + Σ_{k<r} log(1 − h_k), log p_noHit = Σ_{k<R} log(1 − h_k)
+    (log-sigmoids, exclusive cumulative sum along range). Σ p = 1 exactly, so softmax of the
+    scores is p and the ONNX contract (logits whose softmax is the distribution, argmax the
+    hard first return) is unchanged. A cell then only has to say whether it holds structure;
+    "first" comes from the product, not from competition between cells; no-hit is what is
+    left after every cell (the pooled no-hit MLP is not used). The per-cell bias starts at
+    logit(1/(R+1)) = −log R, so that the untrained column is a geometric distribution over
+    range with about e⁻¹ no-hit mass rather than half its mass in the first bin."""
+
+    def __init__(self, channels: int, head: str = "softmax", range_bins: int | None = None):
         super().__init__()
+        if head not in HEADS:
+            raise ValueError(f"unknown first-return head `{head}`; expected one of {HEADS}")
+        self.kind = head
         self.range_logit = nn.Conv2d(channels, 1, 1)
-        self.nohit = nn.Sequential(nn.Linear(2 * channels, channels), nn.ReLU(inplace=True), nn.Linear(channels, 1))
+        if head == "hazard" and range_bins:
+            with torch.no_grad():
+                self.range_logit.bias.fill_(-math.log(range_bins))
+        if head == "softmax":
+            self.nohit = nn.Sequential(nn.Linear(2 * channels, channels), nn.ReLU(inplace=True), nn.Linear(channels, 1))
 
     def forward(self, f):
-        r = self.range_logit(f)[:, 0]  # (N, R, A)
+        r = self.range_logit(f)[:, 0].transpose(1, 2)  # (N, A, R)
+        if self.kind == "hazard":
+            log_stop = _log_sigmoid(r)
+            log_go = _log_sigmoid(-r)
+            # Σ_{k<r} log(1 − h_k) for r = 0 … R (an exclusive cumulative sum, no subtraction);
+            # constant pads keep the graph's output shape static (R+1) for ONNX consumers.
+            before = torch.cumsum(F.pad(log_go, (1, 0)), dim=-1)
+            # Floor at −80 (p < 2e-35, nothing a softmax or an argmax can tell from 0): unbounded
+            # log-probabilities reach −10³ and beyond, where one f32 step exceeds the 1e-4 parity
+            # tolerance between PyTorch and onnxruntime.
+            return (F.pad(log_stop, (0, 1)) + before).clamp(min=HAZARD_FLOOR)
         pooled = torch.cat([f.mean(dim=2), f.amax(dim=2)], dim=1)  # (N, 2C, A)
         nh = self.nohit(pooled.transpose(1, 2))  # (N, A, 1)
-        return torch.cat([r.transpose(1, 2), nh], dim=2)
+        return torch.cat([r, nh], dim=2)
 
 
 class FirstReturnBackbone(nn.Module):
     """Encoded (N, C, R, A) features → (N, A, R+1) logits: pad, U-Net 3+, crop, head."""
 
-    def __init__(self, geometry: Geometry, in_channels: int, widths: Sequence[int], cat_channels: int | None = None):
+    def __init__(self, geometry: Geometry, in_channels: int, widths: Sequence[int], cat_channels: int | None = None,
+                 head: str = "softmax"):
         super().__init__()
         self.pad = GridPad(geometry, len(widths))
         self.unet = UNet3Plus(in_channels, widths, cat_channels)
-        self.head = FirstReturnHead(self.unet.out_channels)
+        self.head = FirstReturnHead(self.unet.out_channels, head, geometry.range_bins)
 
     def forward(self, f):
         return self.head(self.pad.crop(self.unet(self.pad(f))))
@@ -319,12 +363,12 @@ class FirstReturnModel(nn.Module):
     kind = "first_return"
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
-                 cat_channels: int | None = None, descriptor_k: int = 4):
+                 cat_channels: int | None = None, descriptor_k: int = 4, head: str = "softmax"):
         super().__init__()
         self.geometry = geometry
         self.variant = encoder
         self.front = RadarFrontEnd(geometry, encoder, enc_channels, descriptor_k)
-        self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels)
+        self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
 
     def forward(self, radar_cube):
         return self.backbone(self.front(radar_cube))
@@ -392,14 +436,14 @@ class TemporalModel(nn.Module):
     kind = "temporal"
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
-                 cat_channels: int | None = None, frames: int = 3):
+                 cat_channels: int | None = None, frames: int = 3, head: str = "softmax"):
         super().__init__()
         self.geometry = geometry
         self.variant = encoder
         self.frames = frames
         self.front = RadarFrontEnd(geometry, encoder, enc_channels)
         self.fusion = TemporalFusion(self.front.out_channels, frames)
-        self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels)
+        self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
 
     @classmethod
     def from_single_frame(cls, single: FirstReturnModel, frames: int = 3) -> "TemporalModel":
@@ -510,15 +554,16 @@ class PolarNetModel(nn.Module):
 
 def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
     """A model from a config's `model` section: {"kind": "first_return" | "temporal" |
-    "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null}."""
+    "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null,
+    "head": "softmax" | "hazard"}."""
     kind = cfg.get("kind", "first_return")
     widths = tuple(cfg.get("widths", (8, 16, 32, 64, 128)))
     if kind == "first_return":
         return FirstReturnModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
-                                cfg.get("cat_channels"), cfg.get("descriptor_k", 4))
+                                cfg.get("cat_channels"), cfg.get("descriptor_k", 4), cfg.get("head", "softmax"))
     if kind == "temporal":
         return TemporalModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
-                             cfg.get("cat_channels"), cfg.get("frames", 3))
+                             cfg.get("cat_channels"), cfg.get("frames", 3), cfg.get("head", "softmax"))
     if kind == "polarnet":
         return PolarNetModel(geometry, tuple(cfg.get("widths", (16, 32, 64, 128))))
     raise ValueError(f"unknown model kind `{kind}` (first_return, temporal, polarnet)")

@@ -168,6 +168,17 @@ class Trainer:
         cfg = self.cfg
         if self.kind == "temporal" and cfg.get("init_from"):
             ck = torch.load(cfg["init_from"], map_location="cpu", weights_only=False)
+            # The temporal config restates the single-frame architecture (evaluation and export
+            # rebuild the model from it), so it must be the one of the checkpoint.
+            defaults = {"encoder": "dse", "widths": [8, 16, 32, 64, 128], "enc_channels": 16, "cat_channels": None,
+                        "head": "softmax"}
+            for key, default in defaults.items():
+                want = ck["config"]["model"].get(key, default)
+                have = cfg["model"].get(key, default)
+                if (list(want) if isinstance(want, (list, tuple)) else want) != (
+                        list(have) if isinstance(have, (list, tuple)) else have):
+                    raise ValueError(f"temporal config model.{key} = {have!r} but the single-frame checkpoint "
+                                     f"{cfg['init_from']} was trained with {want!r}")
             single = build_model(ck["config"]["model"], self.geometry)
             single.load_state_dict(ck["model"])
             model = TemporalModel.from_single_frame(single, int(cfg["model"].get("frames", 3)))

@@ -19,18 +19,21 @@ def randomise_bn(model):
     return model
 
 
-@pytest.mark.parametrize("which", ["dse", "doppler_max", "descriptor", "polarnet", "temporal"])
+@pytest.mark.parametrize("which", ["dse", "doppler_max", "descriptor", "polarnet", "temporal", "hazard",
+                                   "temporal_hazard"])
 def test_export_round_trip(tmp_path, tiny2, which):
     torch.manual_seed(0)
     if which == "polarnet":
         model = PolarNetModel(tiny2, widths=(4, 8, 8))
-    elif which == "temporal":
-        model = TemporalModel(tiny2, "dse", widths=(4, 8))
+    elif which in ("temporal", "temporal_hazard"):
+        model = TemporalModel(tiny2, "dse", widths=(4, 8), head="hazard" if which == "temporal_hazard" else "softmax")
+    elif which == "hazard":
+        model = FirstReturnModel(tiny2, "dse", widths=(4, 8, 8), head="hazard")
     else:
         model = FirstReturnModel(tiny2, which, widths=(4, 8, 8))
     model = randomise_bn(model).eval()
     paths = export_trained(model, tmp_path, which, tiny2, {"seed": 0, "command": "test"}, {"note": "test"})
-    assert len(paths) == (2 if which == "temporal" else 1)
+    assert len(paths) == (2 if which.startswith("temporal") else 1)
     for p in paths:
         assert check_parity(p, atol=1e-4) <= 1e-4
         m = onnx.load(str(p))
@@ -45,8 +48,9 @@ def test_export_round_trip(tmp_path, tiny2, which):
         # dynamic batch axis: batch 3 runs and matches PyTorch
         x = np.load(str(p.with_suffix("")) + ".parity_input.npy")
         x3 = np.concatenate([x, x * 0.5, x * 2.0])
-        graph = {"temporal_encoder": model.encoder_graph() if which == "temporal" else None,
-                 "temporal_fusion_head": model.fusion_head_graph() if which == "temporal" else None}.get(
+        temporal = which.startswith("temporal")
+        graph = {"temporal_encoder": model.encoder_graph() if temporal else None,
+                 "temporal_fusion_head": model.fusion_head_graph() if temporal else None}.get(
             meta["radar_ogm.kind"]) or model
         with torch.no_grad():
             ref = graph.eval()(torch.from_numpy(x3)).numpy()
@@ -62,3 +66,26 @@ def test_names_follow_the_contract(tmp_path, tiny):
     dims = m.graph.input[0].type.tensor_type.shape.dim
     assert dims[0].dim_param == "N" and [d.dim_value for d in dims[1:]] == [tiny.doppler_bins, tiny.range_bins,
                                                                               tiny.azimuth_bins]
+    out = m.graph.output[0].type.tensor_type.shape.dim
+    assert out[0].dim_param == "N" and [d.dim_value for d in out[1:]] == [tiny.azimuth_bins, tiny.range_bins + 1]
+
+
+def test_hazard_export_is_finite_for_strong_returns(tmp_path, tiny2):
+    """The exported hazard head stays finite where σ underflows (cell logits of several hundred),
+    and onnxruntime still equals PyTorch there."""
+    torch.manual_seed(0)
+    model = randomise_bn(FirstReturnModel(tiny2, "dse", widths=(4, 8, 8), head="hazard")).eval()
+    with torch.no_grad():
+        model.backbone.head.range_logit.weight.mul_(1e4)
+    (p,) = export_trained(model, tmp_path, "hazard", tiny2, {"seed": 0})
+    out = onnx.load(str(p)).graph.output[0].type.tensor_type.shape.dim
+    assert [d.dim_value for d in out[1:]] == [tiny2.azimuth_bins, tiny2.range_bins + 1]  # static for consumers
+    x = np.load(str(p.with_suffix("")) + ".parity_input.npy")
+    with torch.no_grad():
+        cells = model.backbone.head.range_logit(model.backbone.pad.crop(model.backbone.unet(
+            model.backbone.pad(model.front(torch.from_numpy(x))))))
+        ref = model(torch.from_numpy(x)).numpy()
+    assert cells.abs().max() > 100  # the case that overflowed as Log(Sigmoid(x))
+    got = onnxruntime_output(p, x)
+    assert np.isfinite(got).all() and np.isfinite(ref).all()
+    assert np.max(np.abs(got - ref) / np.maximum(1.0, np.abs(ref))) <= 1e-4

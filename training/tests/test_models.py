@@ -94,3 +94,54 @@ def test_radelft_configs_build_with_the_thesis_sizes():
     for name, thesis in (("radelft_first_return", 6.5e6), ("radelft_polarnet", 1.2e6)):
         n = count_params(build_model(load_config(str(CONFIGS / f"{name}.json"))["model"], g))
         assert abs(n - thesis) / thesis < 0.1, (name, n)
+
+
+def test_hazard_head_is_the_survival_distribution():
+    """The hazard head's scores are log-probabilities: they sum (as probabilities) to one,
+    equal the per-cell product h_r · Π_{k<r}(1 − h_k) (no-hit: Π over all R), and pass
+    gradients to every per-cell logit."""
+    from radar_ogm_train.models import FirstReturnHead
+
+    torch.manual_seed(0)
+    head = FirstReturnHead(6, "hazard")
+    f = torch.randn(2, 6, 10, 5, requires_grad=True)
+    out = head(f)
+    assert out.shape == (2, 5, 11)
+    p = out.exp()
+    assert torch.allclose(p.sum(-1), torch.ones(2, 5), atol=1e-6)
+    assert torch.allclose(torch.softmax(out, -1), p, atol=1e-6)
+    h = torch.sigmoid(head.range_logit(f)[:, 0].transpose(1, 2))
+    expect = [h[..., r] * torch.prod(1 - h[..., :r], -1) for r in range(10)] + [torch.prod(1 - h, -1)]
+    assert torch.allclose(p, torch.stack(expect, -1), atol=1e-6)
+    logits = head.range_logit(f)
+    logits.retain_grad()
+    head.range_logit.zero_grad()
+    r = logits[:, 0].transpose(1, 2)
+    from torch.nn import functional as F
+
+    through = torch.cumsum(F.logsigmoid(-r), -1)
+    scores = torch.cat([F.logsigmoid(r) + through - F.logsigmoid(-r), through[..., -1:]], 2)
+    assert torch.allclose(scores.clamp(min=-80.0), out, atol=1e-5)
+    (scores[..., 3].sum() + scores[..., -1].sum()).backward()
+    assert (logits.grad.abs() > 0).all()
+
+
+def test_unknown_head_is_an_error(tiny):
+    with pytest.raises(ValueError, match="head"):
+        FirstReturnModel(tiny, "dse", widths=(4, 8), head="sigmoid")
+
+
+def test_hazard_head_is_finite_for_extreme_logits():
+    """Cell logits of ±1000 (far beyond where σ underflows in f32) give finite scores whose
+    softmax is still the survival distribution: a certain return at the first cell with s ≫ 0."""
+    from radar_ogm_train.models import FirstReturnHead
+
+    head = FirstReturnHead(1, "hazard")
+    with torch.no_grad():
+        head.range_logit.weight.fill_(1.0)
+        head.range_logit.bias.zero_()
+    f = torch.tensor([-1000.0, -1000.0, 1000.0, -1000.0, 1000.0]).view(1, 1, 5, 1)
+    out = head(f)
+    assert torch.isfinite(out).all()
+    p = torch.softmax(out, -1)[0, 0]
+    assert torch.allclose(p, torch.tensor([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))

@@ -108,6 +108,23 @@ def test_other_models_train(dataset, tmp_path, kind):
             assert torch.equal(v, frozen[k]), f"{k} changed although frozen"
 
 
+def test_temporal_config_must_restate_the_single_frame_architecture(dataset, tmp_path):
+    """A hazard-head single-frame checkpoint: a temporal config that restates it trains; one that
+    names another head is refused with an error naming the key (evaluation and export rebuild the
+    temporal model from its config, so a mismatch would load the wrong graph later)."""
+    single_cfg = tiny_cfg(steps_per_epoch=2)
+    single_cfg["model"]["head"] = "hazard"
+    Trainer(single_cfg, dataset, tmp_path / "single", quiet=True).fit()
+    cfg = tiny_cfg(steps_per_epoch=2, init_from=str(tmp_path / "single" / "best.pt"))
+    cfg["model"] = {"kind": "temporal", "encoder": "dse", "widths": [4, 8], "frames": 3, "head": "hazard"}
+    tr = Trainer(cfg, dataset, tmp_path / "temporal", quiet=True)
+    assert tr.model.backbone.head.kind == "hazard"
+    tr.fit()
+    cfg["model"]["head"] = "softmax"
+    with pytest.raises(ValueError, match="model.head"):
+        Trainer(cfg, dataset, tmp_path / "temporal2", quiet=True)
+
+
 def test_torchrun_gloo_two_ranks_agree(dataset, tmp_path):
     cfg = tiny_cfg(steps_per_epoch=2, epochs=1)
     (tmp_path / "cfg.json").write_text(json.dumps(cfg))
