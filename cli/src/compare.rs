@@ -878,8 +878,16 @@ fn run_fold(ctx: &Context<'_>, plan: &FoldPlan, rows: &[RowSpec], keep_pictures:
                             targets.insert((scene, event.index), (*target).clone());
                         }
                         FrameOutcome::Skipped { reason, .. } => {
-                            progress
-                                .println(format!("{} scene_{scene} frame {} skipped: {reason}", row.name, event.index));
+                            let line = format!("{} scene_{scene} frame {} skipped: {reason}", row.name, event.index);
+                            // A hidden bar (no TTY, or progress off) drops `println`; the skip must
+                            // still reach the user.
+                            if progress.is_hidden() {
+                                if ctx.options.print {
+                                    eprintln!("warning: {line}");
+                                }
+                            } else {
+                                progress.println(line);
+                            }
                         }
                         _ => {}
                     }
