@@ -23,7 +23,11 @@
 //! `{"rows": [{"name": "my-method", "kind": "my-method", "params": {...}}]}` (fields of
 //! [`RowSpec`]). A row that cannot be built — a model file that is missing, ONNX Runtime that is
 //! unavailable, a model for another geometry — is **listed as skipped with the reason** in the
-//! tables and the report; an unknown estimator kind is an error.
+//! tables and the report; an unknown estimator kind is an error. A frame a scored row could not
+//! estimate or score (an estimator error, a non-finite output) is left out of that row's means,
+//! named on stderr as it happens and listed in `report.json` under `skipped_frames`
+//! ([`SkippedFrame`]) and in `report.md` under "Skipped frames"; the row's `frames` counts the
+//! frames that reached the metrics.
 //!
 //! # The shuffled-radar ablation
 //!
@@ -457,6 +461,20 @@ pub struct SkippedRow {
     pub reason: String,
 }
 
+/// A frame of a scored row that did not reach the metrics (the row's other frames did).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SkippedFrame {
+    /// Row name.
+    pub name: String,
+    /// Scene number.
+    pub scene: usize,
+    /// Frame index in the scene (0-based).
+    pub frame: usize,
+    /// Why (the pipeline's skip reason).
+    pub reason: String,
+}
+
 /// One held-out scene of `--split loso`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Fold {
@@ -512,6 +530,11 @@ pub struct Report {
     pub macro_: Option<Macro>,
     /// Rows that did not run.
     pub skipped: Vec<SkippedRow>,
+    /// Frames of scored rows that did not reach the metrics (absent when there are none, so a
+    /// clean run's `report.json` is exactly DESIGN.md §7 plus `skipped`). With `--split loso`
+    /// the frames of every fold.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub skipped_frames: Vec<SkippedFrame>,
 }
 
 /// Efficiency of a row (the second table; not in `report.json`).
@@ -686,6 +709,7 @@ struct RowRun {
     estimate_ms: Vec<f64>,
     chosen: BTreeMap<(usize, usize), FirstReturn>,
     peak_rss_mib: Option<f64>,
+    skipped_frames: Vec<SkippedFrame>,
 }
 
 struct FoldResult {
@@ -847,6 +871,7 @@ fn run_fold(ctx: &Context<'_>, plan: &FoldPlan, rows: &[RowSpec], keep_pictures:
             estimate_ms: Vec::new(),
             chosen: BTreeMap::new(),
             peak_rss_mib: None,
+            skipped_frames: Vec::new(),
         };
         let mut skipped = None;
         for &scene in &plan.test {
@@ -900,6 +925,12 @@ fn run_fold(ctx: &Context<'_>, plan: &FoldPlan, rows: &[RowSpec], keep_pictures:
             run.frames.extend(report.frames.iter().map(|f| (scene, f.index, f.metrics)));
             run.estimate_ms.extend(report.frames.iter().map(|f| f.times.estimate_ms));
             run.chosen.extend(kept);
+            run.skipped_frames.extend(report.skipped.iter().map(|k| SkippedFrame {
+                name: row.name.clone(),
+                scene,
+                frame: k.index,
+                reason: k.reason.to_string(),
+            }));
             result.targets.extend(targets);
         }
         if let Some(reason) = skipped {
@@ -982,6 +1013,29 @@ pub fn accuracy_table(methods: &[MethodRow], skipped: &[SkippedRow]) -> String {
     }
     for k in skipped {
         let _ = writeln!(s, "| {} | skipped: {} | | | | | |", k.name, k.reason.replace('|', "/"));
+    }
+    s
+}
+
+/// Frames of scored rows that did not reach the metrics: per row and scene the count, the
+/// first frames and the first reason (Markdown, also printed; every frame is in `report.json`).
+pub fn skipped_frames_table(frames: &[SkippedFrame]) -> String {
+    let mut groups: Vec<((&str, usize), Vec<&SkippedFrame>)> = Vec::new();
+    for f in frames {
+        let key = (f.name.as_str(), f.scene);
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(f),
+            None => groups.push((key, vec![f])),
+        }
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "| method | scene | frames skipped | first frames | first reason |");
+    let _ = writeln!(s, "|---|---:|---:|---|---|");
+    for ((name, scene), v) in &groups {
+        let first: Vec<String> = v.iter().take(5).map(|f| f.frame.to_string()).collect();
+        let more = if v.len() > 5 { ", …" } else { "" };
+        let reason = v.first().map_or(String::new(), |f| f.reason.replace('|', "/"));
+        let _ = writeln!(s, "| {name} | {scene} | {} | {}{more} | {reason} |", v.len(), first.join(", "));
     }
     s
 }
@@ -1208,10 +1262,12 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
 
     let mut folds = Vec::new();
     let mut skipped: Vec<SkippedRow> = Vec::new();
+    let mut skipped_frames: Vec<SkippedFrame> = Vec::new();
     let mut first_fold: Option<(FoldResult, Vec<MethodRow>)> = None;
     for (i, plan) in plans.iter().enumerate() {
         let fold = run_fold(&ctx, plan, &rows, i == 0)?;
         let methods: Vec<MethodRow> = fold.rows.iter().map(summary).collect::<Result<_>>()?;
+        skipped_frames.extend(fold.rows.iter().flat_map(|r| r.skipped_frames.iter().cloned()));
         for k in &fold.skipped {
             if !skipped.iter().any(|s| s.name == k.name) {
                 skipped.push(k.clone());
@@ -1261,6 +1317,7 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
                 folds: None,
                 macro_: None,
                 skipped: skipped.clone(),
+                skipped_frames: skipped_frames.clone(),
             };
             (report, tables)
         }
@@ -1287,9 +1344,16 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
                 folds: Some(folds),
                 macro_: Some(Macro { methods: macro_rows }),
                 skipped: skipped.clone(),
+                skipped_frames: skipped_frames.clone(),
             };
             (report, tables)
         }
+    };
+    let (report, tables) = if skipped_frames.is_empty() {
+        (report, tables)
+    } else {
+        let t = format!("{tables}\n## Skipped frames\n\n{}", skipped_frames_table(&skipped_frames));
+        (report, t)
     };
     let pics = if options.pictures { pictures(&ctx, &fold0)? } else { vec![] };
     if options.print {
@@ -1425,24 +1489,41 @@ pub fn score_prediction(scene: &Path, prediction: &Path, frames: Option<usize>) 
         estimate_ms: report.frames.iter().map(|f| f.times.estimate_ms).collect(),
         chosen: BTreeMap::new(),
         peak_rss_mib: None,
+        skipped_frames: Vec::new(),
     };
-    let test = scene
+    let test: Vec<usize> = scene
         .file_name()
         .and_then(|n| n.to_str())
         .and_then(|n| n.strip_prefix("scene_"))
         .and_then(|n| n.parse().ok())
         .map_or(vec![], |n| vec![n]);
     let (methods, skipped) = if run.frames.is_empty() {
-        (vec![], vec![SkippedRow { name, reason: format!("no frame reached the metrics: {}", report.skip_summary()) }])
+        (
+            vec![],
+            vec![SkippedRow {
+                name: name.clone(),
+                reason: format!("no frame reached the metrics: {}", report.skip_summary()),
+            }],
+        )
     } else {
         (vec![summary(&run)?], vec![])
     };
     Ok(Report {
         geometry: geometry.name().into(),
-        split: SplitSpec { train: vec![], validation: vec![], test },
+        split: SplitSpec { train: vec![], validation: vec![], test: test.clone() },
         methods: Some(methods),
         folds: None,
         macro_: None,
+        skipped_frames: report
+            .skipped
+            .iter()
+            .map(|k| SkippedFrame {
+                name: name.clone(),
+                scene: test.first().copied().unwrap_or_default(),
+                frame: k.index,
+                reason: k.reason.to_string(),
+            })
+            .collect(),
         skipped,
     })
 }

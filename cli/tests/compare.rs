@@ -378,3 +378,91 @@ fn an_unknown_row_is_an_error_naming_the_known_ones() {
     let err = compare::run(&options, &compare::default_registry()).unwrap_err().to_string();
     assert!(err.contains("no-such-row") && err.contains("cfar-ism") && err.contains("oracle"), "{err}");
 }
+
+/// Wraps `always-no-hit` and fails on every third frame (by timestamp: the fixture's frames are
+/// 0.1 s apart), as a broken model would.
+struct FailsEveryThird {
+    inner: Box<dyn radar_ogm::OccupancyEstimator>,
+}
+
+impl radar_ogm::OccupancyEstimator for FailsEveryThird {
+    fn name(&self) -> &str {
+        "fails-every-third"
+    }
+    fn geometry(&self) -> &PolarGeometry {
+        self.inner.geometry()
+    }
+    fn estimate_into(
+        &mut self,
+        input: &radar_ogm::EstimatorInput<'_>,
+        out: &mut radar_ogm::Estimate,
+    ) -> radar_ogm::Result<()> {
+        let k = (input.timestamp / 0.1).round() as usize;
+        if k % 3 == 1 {
+            return Err(radar_ogm::Error::params("cube", format!("test failure at frame {k}")));
+        }
+        self.inner.estimate_into(input, out)
+    }
+    fn reset(&mut self) {
+        self.inner.reset()
+    }
+}
+
+#[test]
+fn frames_an_estimator_fails_on_are_listed_in_the_report_and_not_scored() {
+    let f = fixture();
+    let out = f.root.join("skips");
+    let config = f.root.join("failing.json");
+    std::fs::write(
+        &config,
+        r#"{"rows": [{"name": "broken", "key": "broken", "kind": "fails-every-third", "params": null}]}"#,
+    )
+    .unwrap();
+    let mut registry = compare::default_registry();
+    registry.register(
+        "fails-every-third",
+        Box::new(|_params: &serde_json::Value, g: &PolarGeometry| {
+            let inner = compare::default_registry().build(
+                &radar_ogm::EstimatorConfig { kind: "always-no-hit".into(), params: serde_json::Value::Null },
+                g,
+            )?;
+            Ok(Box::new(FailsEveryThird { inner }) as Box<dyn radar_ogm::OccupancyEstimator>)
+        }),
+    );
+    let options = CompareOptions {
+        config: Some(config),
+        data: Some(f.data.clone()),
+        out: out.clone(),
+        split: SplitKind::Thesis,
+        test_scenes: vec![6],
+        estimators: Some(vec!["broken".into(), "always-no-hit".into()]),
+        models: f.models.clone(),
+        progress: false,
+        print: false,
+        pictures: false,
+        ..CompareOptions::default()
+    };
+    let outcome = compare::run(&options, &registry).unwrap();
+    let expected: Vec<usize> = (0..FRAMES).filter(|k| k % 3 == 1).collect();
+    let report = &outcome.report;
+    let methods = report.methods.as_ref().unwrap();
+    let broken = methods.iter().find(|m| m.name == "broken").unwrap();
+    let healthy = methods.iter().find(|m| m.name == "always-no-hit").unwrap();
+    assert_eq!(broken.frames, FRAMES - expected.len());
+    assert_eq!(healthy.frames, FRAMES);
+    let listed: Vec<usize> = report.skipped_frames.iter().map(|s| s.frame).collect();
+    assert_eq!(listed, expected);
+    for s in &report.skipped_frames {
+        assert_eq!((s.name.as_str(), s.scene), ("broken", 6));
+        assert!(s.reason.contains(&format!("test failure at frame {}", s.frame)), "{}", s.reason);
+    }
+    // The same in report.json (which has no such key when nothing was skipped) and report.md.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let frames = json["skipped_frames"].as_array().unwrap();
+    assert_eq!(frames.len(), expected.len());
+    assert_eq!(frames[0]["frame"], expected[0]);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let line = format!("| broken | 6 | {} | 1, 4, 7 |", expected.len());
+    assert!(md.contains("## Skipped frames") && md.contains(&line), "{md}");
+}
