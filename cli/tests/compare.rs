@@ -166,6 +166,26 @@ const REPORT_FIELDS: [&str; 10] = [
     "gmacs",
 ];
 
+/// A thesis-split run on the fixture's scene 6, rows `estimators`, with `rows` (JSON) as its
+/// `--config` file; output under the fixture's `NAME/`.
+fn thesis_options(name: &str, rows: &str, estimators: Vec<String>) -> CompareOptions {
+    let f = fixture();
+    let config = f.root.join(format!("{name}.json"));
+    std::fs::write(&config, rows).unwrap();
+    CompareOptions {
+        config: Some(config),
+        data: Some(f.data.clone()),
+        out: f.root.join(name),
+        split: SplitKind::Thesis,
+        test_scenes: vec![6],
+        estimators: Some(estimators),
+        models: f.models.clone(),
+        progress: false,
+        print: false,
+        ..CompareOptions::default()
+    }
+}
+
 fn distinct_colours(path: &Path) -> (u32, u32, usize) {
     let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
     let colours: BTreeSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
@@ -175,29 +195,16 @@ fn distinct_colours(path: &Path) -> (u32, u32, usize) {
 #[test]
 fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_real() {
     let f = fixture();
-    let out = f.root.join("thesis");
     // A `--config` row replacing the built-in cfar-ism with windows that fit the tiny test
     // geometry (R 12, D 8, A 10) as well as the compact one.
-    let config = f.root.join("estimators.json");
-    std::fs::write(
-        &config,
+    let options = thesis_options(
+        "thesis",
         r#"{"rows": [{"name": "cfar-ism", "key": "cfar-ism", "kind": "cfar-ism", "params":
             {"cfar2d": {"train_range": 3, "train_azimuth": 3, "rank": 20},
              "doppler": {"train_each_side": 2, "rank": 3}}}]}"#,
-    )
-    .unwrap();
-    let options = CompareOptions {
-        config: Some(config),
-        data: Some(f.data.clone()),
-        out: out.clone(),
-        split: SplitKind::Thesis,
-        test_scenes: vec![6],
-        estimators: Some(all_keys()),
-        models: f.models.clone(),
-        progress: false,
-        print: false,
-        ..CompareOptions::default()
-    };
+        all_keys(),
+    );
+    let out = options.out.clone();
     let outcome = compare::run(&options, &compare::default_registry()).unwrap();
     let report = &outcome.report;
     assert_eq!(report.split.train, vec![1]);
@@ -410,14 +417,13 @@ impl radar_ogm::OccupancyEstimator for FailsEveryThird {
 
 #[test]
 fn frames_an_estimator_fails_on_are_listed_in_the_report_and_not_scored() {
-    let f = fixture();
-    let out = f.root.join("skips");
-    let config = f.root.join("failing.json");
-    std::fs::write(
-        &config,
+    let mut options = thesis_options(
+        "skips",
         r#"{"rows": [{"name": "broken", "key": "broken", "kind": "fails-every-third", "params": null}]}"#,
-    )
-    .unwrap();
+        vec!["broken".into(), "always-no-hit".into()],
+    );
+    options.pictures = false;
+    let out = options.out.clone();
     let mut registry = compare::default_registry();
     registry.register(
         "fails-every-third",
@@ -429,19 +435,6 @@ fn frames_an_estimator_fails_on_are_listed_in_the_report_and_not_scored() {
             Ok(Box::new(FailsEveryThird { inner }) as Box<dyn radar_ogm::OccupancyEstimator>)
         }),
     );
-    let options = CompareOptions {
-        config: Some(config),
-        data: Some(f.data.clone()),
-        out: out.clone(),
-        split: SplitKind::Thesis,
-        test_scenes: vec![6],
-        estimators: Some(vec!["broken".into(), "always-no-hit".into()]),
-        models: f.models.clone(),
-        progress: false,
-        print: false,
-        pictures: false,
-        ..CompareOptions::default()
-    };
     let outcome = compare::run(&options, &registry).unwrap();
     let expected: Vec<usize> = (0..FRAMES).filter(|k| k % 3 == 1).collect();
     let report = &outcome.report;
