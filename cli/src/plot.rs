@@ -163,7 +163,9 @@ pub fn curves(
     series: &[Series],
     window: usize,
 ) -> Result<PlotInfo, PlotError> {
-    let size = (1200, 600);
+    // The legend has its own panel right of the chart, so it hides no curve.
+    let (chart_w, legend_w) = (1120u32, 400u32);
+    let size = (chart_w + legend_w, 600);
     let all = series.iter().flat_map(|s| s.points.iter());
     let (mut x_max, mut y_min, mut y_max) = (1usize, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in all {
@@ -180,7 +182,8 @@ pub fn curves(
     let (y0, y1) = (y_min - pad, y_max + pad);
     let legend: Vec<String> = series.iter().map(|s| format!("{} ({window}-frame mean)", s.name)).collect();
     render_png(path, size, |root| {
-        let mut chart = ChartBuilder::on(root)
+        let (left, right) = root.split_horizontally(chart_w);
+        let mut chart = ChartBuilder::on(&left)
             .caption(title, (FONT, 24))
             .margin(12)
             .x_label_area_size(45)
@@ -206,18 +209,15 @@ pub fn curves(
             let avg = moving_average(&values, window);
             chart
                 .draw_series(LineSeries::new(pts.iter().zip(avg).map(|(p, a)| (p.0, a)), c.stroke_width(3)))
-                .map_err(|e| e.to_string())?
-                .label(legend[i].clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3)));
+                .map_err(|e| e.to_string())?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())?;
+        // Legend panel: one row per series, from the height of the plot's top edge.
+        for (i, label) in legend.iter().enumerate() {
+            let y = 70 + 24 * i as i32;
+            let c = colour(i);
+            right.draw(&PathElement::new(vec![(4, y), (32, y)], c.stroke_width(3))).map_err(|e| e.to_string())?;
+            right.draw(&Text::new(label.clone(), (40, y - 8), (FONT, 15).into_font())).map_err(|e| e.to_string())?;
+        }
         Ok(())
     })?;
     Ok(PlotInfo { path: path.to_path_buf(), width: size.0, height: size.1, legend })
