@@ -204,6 +204,14 @@ def mirror_frame(cube: np.ndarray, first_return: np.ndarray, mask: np.ndarray, p
     return c, fr, m
 
 
+def doppler_flip_index(doppler_bins: int) -> np.ndarray:
+    """Bin of velocity −v for each bin of velocity v on the fftshifted Doppler grid
+    (v_i = (i − D//2)·Δv, `Geometry.doppler_velocities`): i → (2·(D//2) − i) mod D. For even D
+    the bin −D/2 (which aliases with +D/2) maps to itself. Every bin has an exact partner."""
+    d = int(doppler_bins)
+    return (2 * (d // 2) - np.arange(d)) % d
+
+
 @dataclass
 class Sample:
     scene: int
@@ -221,6 +229,15 @@ class FrameDataset(Dataset):
     `mirror_p` is the probability of the exact azimuth mirror (`mirror_frame`); it is applied
     only if the geometry has mirror partners for at least half of its columns.
     `frame_stride` keeps every n-th frame (1 = all).
+
+    Doppler augmentations (training only; the first-return label and the mask are geometric,
+    so both keep them exact):
+    * `doppler_flip_p`: probability of v → −v (`doppler_flip_index`), the cube of the same
+      geometry with every radial velocity reversed;
+    * `doppler_roll`: with probability 1, a circular shift of the Doppler axis by a uniform
+      whole number of bins in [0, D), the same for every cell (and every history frame) of the
+      sample: an unknown constant radial-velocity offset, wrapped like the ambiguity itself.
+    Both act on the Doppler axis (−3) of (D, R, A) and (K, D, R, A) cubes alike.
     """
 
     def __init__(
@@ -231,6 +248,8 @@ class FrameDataset(Dataset):
         frame_stride: int = 1,
         max_frames_per_scene: int | None = None,
         seed: int = 0,
+        doppler_flip_p: float = 0.0,
+        doppler_roll: bool = False,
     ):
         self.scenes = {s.number if s.number is not None else i: s for i, s in enumerate(scenes)}
         if not self.scenes:
@@ -249,6 +268,11 @@ class FrameDataset(Dataset):
         self.partner = self.geometry.mirror_columns()
         self.mirror_ok = bool((self.partner >= 0).mean() >= 0.5)
         self.mirror_p = float(mirror_p) if self.mirror_ok else 0.0
+        if not 0.0 <= float(doppler_flip_p) <= 1.0:
+            raise DatasetError(f"doppler_flip_p must lie in [0, 1], got {doppler_flip_p}")
+        self.doppler_flip_p = float(doppler_flip_p)
+        self.doppler_roll = bool(doppler_roll)
+        self.flip_index = doppler_flip_index(self.geometry.doppler_bins)
         self.rng = np.random.default_rng(seed)
         self.samples: list[Sample] = []
         for n, s in self.scenes.items():
@@ -275,6 +299,10 @@ class FrameDataset(Dataset):
         mask = s.mask
         if self.mirror_p > 0 and self.rng.random() < self.mirror_p:
             cube, fr, mask = mirror_frame(cube, fr, mask, self.partner)
+        if self.doppler_flip_p > 0 and self.rng.random() < self.doppler_flip_p:
+            cube = np.take(cube, self.flip_index, axis=-3)
+        if self.doppler_roll:
+            cube = np.roll(cube, int(self.rng.integers(0, self.geometry.doppler_bins)), axis=-3)
         return {
             "cube": torch.from_numpy(np.ascontiguousarray(cube, dtype=np.float32)),
             "first_return": torch.from_numpy(np.asarray(fr, dtype=np.int64)),

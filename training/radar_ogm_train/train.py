@@ -52,6 +52,8 @@ DEFAULTS = {
     "split": None,  # None: the 7-scene protocol; or {"train": [...], "val": [...], "test": [...]}
     "loso_fold": None,  # 0..6: leave-one-scene-out fold instead of `split`
     "mirror_p": 0.5,
+    "doppler_flip_p": 0.0,
+    "doppler_roll": False,
     "frame_stride": 1,
     "val_stride": 1,
     "max_frames_per_scene": None,
@@ -125,12 +127,15 @@ class Trainer:
             raise SystemExit(f"{data}: scene folder(s) {missing} missing")
         self.kind = cfg["model"].get("kind", "first_return")
         history = int(cfg["model"].get("frames", 3)) if self.kind == "temporal" else 1
-        mk = lambda nums, mirror, stride: FrameDataset(  # noqa: E731
-            [Scene(found[n]) for n in nums], history=history, mirror_p=mirror, frame_stride=stride,
-            max_frames_per_scene=cfg["max_frames_per_scene"], seed=int(cfg["seed"]) + self.rank)
-        self.train_set = mk(split["train"], float(cfg["mirror_p"]), int(cfg["frame_stride"]))
-        self.val_set = mk(split["val"], 0.0, int(cfg["val_stride"]))
-        self.test_set = mk([n for n in split.get("test", []) if n in found], 0.0, 1) if split.get("test") and all(
+        mk = lambda nums, stride, train=False: FrameDataset(  # noqa: E731
+            [Scene(found[n]) for n in nums], history=history, frame_stride=stride,
+            max_frames_per_scene=cfg["max_frames_per_scene"], seed=int(cfg["seed"]) + self.rank,
+            mirror_p=float(cfg["mirror_p"]) if train else 0.0,
+            doppler_flip_p=float(cfg["doppler_flip_p"]) if train else 0.0,
+            doppler_roll=bool(cfg["doppler_roll"]) if train else False)
+        self.train_set = mk(split["train"], int(cfg["frame_stride"]), train=True)
+        self.val_set = mk(split["val"], int(cfg["val_stride"]))
+        self.test_set = mk([n for n in split.get("test", []) if n in found], 1) if split.get("test") and all(
             n in found for n in split["test"]) else None
         self.geometry = self.train_set.geometry
         self.geometry_json = next(iter(self.train_set.scenes.values())).meta.get("geometry")

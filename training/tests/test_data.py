@@ -3,8 +3,8 @@ import json
 import numpy as np
 import pytest
 
-from radar_ogm_train.data import (DatasetError, FrameDataset, Scene, find_scenes, loso_splits, mirror_frame,
-                                  protocol_split, write_synthetic_scene)
+from radar_ogm_train.data import (DatasetError, FrameDataset, Scene, doppler_flip_index, find_scenes, loso_splits,
+                                  mirror_frame, protocol_split, write_synthetic_scene)
 from radar_ogm_train.geometry import Geometry
 
 
@@ -73,6 +73,45 @@ def test_mirror_is_exact_on_the_grid(tiny):
     c2, f2, m2 = mirror_frame(c, f, m, partner)  # mirroring twice restores every kept column
     keep = m2.any(0)
     assert np.array_equal(c2[..., keep], cube[..., keep]) and np.array_equal(f2[keep], fr[keep])
+
+
+@pytest.mark.parametrize("d", [8, 9, 32, 128])
+def test_doppler_flip_maps_each_velocity_to_its_negative(d):
+    g = Geometry.tiny(4, d, 4)
+    v = g.doppler_velocities()
+    idx = doppler_flip_index(d)
+    assert sorted(idx) == list(range(d))  # a permutation: no bin lost or doubled
+    assert np.array_equal(idx[idx], np.arange(d))  # an involution
+    amb = d * g.doppler_bin_mps  # velocities one ambiguity apart are the same bin
+    wrapped = (-v[idx] - v + amb / 2) % amb - amb / 2
+    assert np.allclose(wrapped, 0.0, atol=1e-9)
+
+
+def test_doppler_augmentations_move_only_the_doppler_axis(tmp_path, tiny):
+    p = write_synthetic_scene(tmp_path / "scene_1", tiny, 6, seed=3)
+    plain = FrameDataset([Scene(p)])
+    flip = FrameDataset([Scene(p)], doppler_flip_p=1.0)
+    roll = FrameDataset([Scene(p)], doppler_roll=True, seed=5)
+    hist = FrameDataset([Scene(p)], history=2, doppler_roll=True, seed=5)
+    idx = doppler_flip_index(tiny.doppler_bins)
+    shifts = set()
+    for i in range(len(plain)):
+        a, b, c = plain[i], flip[i], roll[i]
+        for other in (b, c):  # labels and mask are geometric: untouched
+            assert np.array_equal(other["first_return"], a["first_return"])
+            assert np.array_equal(other["mask"], a["mask"])
+        assert np.array_equal(b["cube"].numpy(), a["cube"].numpy()[idx])
+        cube, rolled = a["cube"].numpy(), c["cube"].numpy()
+        k = [s for s in range(tiny.doppler_bins) if np.array_equal(np.roll(cube, s, axis=0), rolled)]
+        assert len(k) >= 1  # one shift for every cell of the frame
+        shifts.add(k[0])
+    assert len(shifts) > 1  # the shift is drawn per sample
+    h = hist[0]["cube"].numpy()  # (2, D, R, A): both history frames take the same shift
+    k0 = [s for s in range(tiny.doppler_bins) if np.array_equal(np.roll(plain[0]["cube"].numpy(), s, axis=0), h[0])]
+    k1 = [s for s in range(tiny.doppler_bins) if np.array_equal(np.roll(plain[1]["cube"].numpy(), s, axis=0), h[1])]
+    assert k0 and k1 and set(k0) & set(k1)
+    with pytest.raises(DatasetError, match="doppler_flip_p"):
+        FrameDataset([Scene(p)], doppler_flip_p=1.5)
 
 
 def test_radelft_and_compact_style_geometries_mirror():
