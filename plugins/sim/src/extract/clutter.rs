@@ -1,5 +1,7 @@
 //! Road clutter (recommendation 8 and issue 11): patches on the height field on a polar grid
-//! around the radar, σ0 by grazing angle times the patch area, times
+//! around the radar, σ0 by grazing angle (the dry dense-asphalt table [`road_sigma0`] plus
+//! [`ExtractParams::ground_roughness_db`](super::ExtractParams::ground_roughness_db), default
+//! +10 dB: rough or porous surface, phen. §1) times the patch area, times
 //! - a **log-normal spatial modulation** fixed in the world: a value-noise field in dB with
 //!   nodes every [`MODULATION_CELL_M`] m, node values N(0, 6 dB) bilinearly interpolated
 //!   (≈ 4 dB rms over the road: the interpolation averages E[Σw²] = 4/9 of the node variance);
@@ -65,6 +67,7 @@ impl Extractor {
         let dth = p.ground_azimuth_step_deg.to_radians();
         let n_az = (2.0 * p.fov_half_deg / p.ground_azimuth_step_deg).floor() as usize;
         let vel = radar_from_world.rotation * (-radar_vel);
+        let roughness = 10f64.powf(p.ground_roughness_db / 10.0);
         let mut emit = |pos: Vector3<f64>, rcs: f64, phase: f64, stats: &mut ExtractStats, out: &mut Vec<Scatterer>| {
             stats.candidates += 1;
             let Some(tr) = transmission(caster, radar_pos, &pos, scratch) else {
@@ -105,7 +108,7 @@ impl Extractor {
                 let area = r * dth * p.ground_range_step_m;
                 let speckle = -(1.0 - unit(hash3(key, 3, 0))).ln();
                 let modulation = 10f64.powf(self.clutter_modulation_db(x, y) / 10.0);
-                let rcs = road_sigma0(sin_graze.asin().to_degrees()) * area * speckle * modulation;
+                let rcs = road_sigma0(sin_graze.asin().to_degrees()) * roughness * area * speckle * modulation;
                 emit(pos, rcs, std::f64::consts::TAU * unit(hash3(key, 4, 0)), stats, out);
             }
             rho += p.ground_range_step_m;

@@ -72,6 +72,15 @@ pub struct ExtractParams {
     pub ground_range_step_m: f64,
     /// Azimuth spacing of clutter patches, degrees.
     pub ground_azimuth_step_deg: f64,
+    /// Roughness of the ground surface: dB added to the dry dense-asphalt σ0(ψ) table of
+    /// recommendation 8 ([`road_sigma0`]) for every diffuse ground patch, in [−20, 20]. Phen. §1
+    /// gives +5 … +10 dB for rougher or porous asphalt; the default, 10 dB, is that range's rough
+    /// end. It was chosen by measurement (issue 11; README "How hard the world is"): at 0 dB
+    /// `cfar-ism`'s errors were 85–90 % early returns, at 10 dB its OS-CFAR thresholds rise
+    /// with the clutter and it trades early false alarms for missed returns as the thesis'
+    /// ISM does (IoU_free below IoU_unfree by less). The discrete strong road points are not
+    /// scaled.
+    pub ground_roughness_db: f64,
     /// Add multipath ghosts.
     pub ghosts: bool,
     /// Ghost sources farther than this are ignored, m.
@@ -90,6 +99,7 @@ impl Default for ExtractParams {
             ground_clutter: true,
             ground_range_step_m: 0.4,
             ground_azimuth_step_deg: 1.5,
+            ground_roughness_db: 10.0,
             ghosts: true,
             ghost_max_range_m: 50.0,
             ghost_min_rcs_m2: 0.3,
@@ -114,6 +124,12 @@ impl ExtractParams {
         pos("extract.ground_range_step_m", self.ground_range_step_m)?;
         pos("extract.ground_azimuth_step_deg", self.ground_azimuth_step_deg)?;
         pos("extract.ghost_max_range_m", self.ghost_max_range_m)?;
+        if !(self.ground_roughness_db.is_finite() && (-20.0..=20.0).contains(&self.ground_roughness_db)) {
+            return Err(SimError::config(
+                "extract.ground_roughness_db",
+                format!("must be finite and in [-20, 20] dB, got {}", self.ground_roughness_db),
+            ));
+        }
         if self.fov_half_deg > 90.0 {
             return Err(SimError::config("extract.fov_half_deg", format!("must be ≤ 90, got {}", self.fov_half_deg)));
         }
