@@ -1,7 +1,8 @@
 //! Issue 11's sensor imperfections and layout diversity, measured on simulated cubes and
 //! scenes (not assumed): chain-correlated noise, the azimuth floor that channel errors put
 //! under a strong return, the leakage/DC return at zero Doppler in the first rows, layouts
-//! that differ between seeds and within a scene, and frozen speckle for a stopped radar.
+//! that differ between seeds and within a scene, frozen speckle for a stopped radar, and the
+//! ground roughness that scales the diffuse clutter.
 
 use nalgebra::{Isometry3, Vector3};
 use num_complex::Complex64;
@@ -220,4 +221,49 @@ fn frozen_speckle_for_a_stopped_radar() {
     let mut c3 = RdaCube::zeros(model.geometry());
     model.synthesize_cube(&s3, &mut ChaCha8Rng::seed_from_u64(10), &mut c3).unwrap();
     assert_ne!(c1.as_slice(), c3.as_slice());
+}
+
+#[test]
+fn ground_roughness_scales_the_diffuse_ground_clutter_only() {
+    // The same scene and pose extracted at 0 dB and at the default 10 dB of roughness: every
+    // scatterer keeps its position and phase; diffuse ground patches gain exactly 10×, the
+    // discrete strong road points and everything that is not ground keep their RCS.
+    let params = SceneParams { actor_density: 0.0, route_length_m: 300.0, ..SceneParams::default() };
+    let scene = generate(Preset::UrbanCanyon, 3, &params).unwrap();
+    assert_eq!(ExtractParams::default().ground_roughness_db, 10.0);
+    let smooth = ExtractParams { ground_roughness_db: 0.0, ..ExtractParams::default() };
+    let mut ex_rough = Extractor::new(&scene, ExtractParams::default()).unwrap();
+    let mut ex_smooth = Extractor::new(&scene, smooth).unwrap();
+    let p = scene.ego_route.at(60.0);
+    let z = scene.terrain.height(p.position[0], p.position[1]);
+    let pose = Isometry3::new(Vector3::new(p.position[0], p.position[1], z), Vector3::new(0.0, 0.0, p.heading));
+    let ego = EgoState { pose, velocity: Vector3::zeros(), yaw_rate: 0.0, speed: 0.0 };
+    let mount = Isometry3::translation(3.7, 0.0, 0.8);
+    let (mut rough, mut plain) = (Vec::new(), Vec::new());
+    ex_rough.extract(&scene, &scene.snapshot(1.0), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(1), &mut rough);
+    ex_smooth.extract(&scene, &scene.snapshot(1.0), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(1), &mut plain);
+    assert_eq!(rough.len(), plain.len());
+    let (mut scaled, mut kept_ground, mut other) = (0usize, 0usize, 0usize);
+    for (r, s) in rough.iter().zip(&plain) {
+        assert_eq!((r.position, r.phase_rad, r.kind), (s.position, s.phase_rad, s.kind));
+        let ratio = r.rcs_m2 / s.rcs_m2;
+        if r.kind == radar_ogm_sim::scatterer::ScattererKind::Ground {
+            if (ratio - 10.0).abs() < 1e-9 {
+                scaled += 1;
+            } else {
+                assert!((ratio - 1.0).abs() < 1e-12, "ground scatterer scaled by {ratio}");
+                kept_ground += 1;
+            }
+        } else {
+            assert_eq!(r.rcs_m2, s.rcs_m2, "{:?} changed with the ground roughness", r.kind);
+            other += 1;
+        }
+    }
+    assert!(scaled > 1000, "only {scaled} diffuse ground patches");
+    assert!(kept_ground < scaled / 20, "{kept_ground} unscaled ground scatterers against {scaled} scaled");
+    assert!(other > 100, "only {other} non-ground scatterers");
+    for bad in [f64::NAN, 25.0, -21.0] {
+        let err = ExtractParams { ground_roughness_db: bad, ..ExtractParams::default() }.validate().unwrap_err();
+        assert!(err.to_string().contains("extract.ground_roughness_db"), "{err}");
+    }
 }
