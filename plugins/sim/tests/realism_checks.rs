@@ -189,6 +189,14 @@ fn layouts_differ_between_seeds_and_along_a_scene() {
     assert!(far >= 5, "open road has only {far} far-structure objects over 800 m");
 }
 
+/// The ego standing still on its route at arc length `s` (m), and the bumper radar mount.
+fn stopped_at(scene: &radar_ogm_sim::scene::Scene, s: f64) -> (EgoState, Isometry3<f64>) {
+    let p = scene.ego_route.at(s);
+    let z = scene.terrain.height(p.position[0], p.position[1]);
+    let pose = Isometry3::new(Vector3::new(p.position[0], p.position[1], z), Vector3::new(0.0, 0.0, p.heading));
+    (EgoState { pose, velocity: Vector3::zeros(), yaw_rate: 0.0, speed: 0.0 }, Isometry3::translation(3.7, 0.0, 0.8))
+}
+
 #[test]
 fn frozen_speckle_for_a_stopped_radar() {
     // A scene without moving actors, the ego stopped at one pose: two frames (different
@@ -196,11 +204,8 @@ fn frozen_speckle_for_a_stopped_radar() {
     let params = SceneParams { actor_density: 0.0, route_length_m: 300.0, ..SceneParams::default() };
     let scene = generate(Preset::UrbanCanyon, 7, &params).unwrap();
     let mut ex = Extractor::new(&scene, ExtractParams::default()).unwrap();
-    let p = scene.ego_route.at(40.0);
-    let z = scene.terrain.height(p.position[0], p.position[1]);
-    let pose = Isometry3::new(Vector3::new(p.position[0], p.position[1], z), Vector3::new(0.0, 0.0, p.heading));
-    let ego = EgoState { pose, velocity: Vector3::zeros(), yaw_rate: 0.0, speed: 0.0 };
-    let mount = Isometry3::translation(3.7, 0.0, 0.8);
+    let (ego, mount) = stopped_at(&scene, 40.0);
+    let pose = ego.pose;
     let (mut s1, mut s2) = (Vec::new(), Vec::new());
     ex.extract(&scene, &scene.snapshot(1.0), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(1), &mut s1);
     ex.extract(&scene, &scene.snapshot(3.5), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(2), &mut s2);
@@ -234,11 +239,7 @@ fn ground_roughness_scales_the_diffuse_ground_clutter_only() {
     let smooth = ExtractParams { ground_roughness_db: 0.0, ..ExtractParams::default() };
     let mut ex_rough = Extractor::new(&scene, ExtractParams::default()).unwrap();
     let mut ex_smooth = Extractor::new(&scene, smooth).unwrap();
-    let p = scene.ego_route.at(60.0);
-    let z = scene.terrain.height(p.position[0], p.position[1]);
-    let pose = Isometry3::new(Vector3::new(p.position[0], p.position[1], z), Vector3::new(0.0, 0.0, p.heading));
-    let ego = EgoState { pose, velocity: Vector3::zeros(), yaw_rate: 0.0, speed: 0.0 };
-    let mount = Isometry3::translation(3.7, 0.0, 0.8);
+    let (ego, mount) = stopped_at(&scene, 60.0);
     let (mut rough, mut plain) = (Vec::new(), Vec::new());
     ex_rough.extract(&scene, &scene.snapshot(1.0), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(1), &mut rough);
     ex_smooth.extract(&scene, &scene.snapshot(1.0), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(1), &mut plain);
