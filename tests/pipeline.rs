@@ -73,9 +73,10 @@ fn run_pipeline(
     Run { report, estimates, targets, events }
 }
 
-/// The simulator's ADC frames through `CascadeFrontend` (devkit TDMA index) against its cube-level
-/// synthesis of the same 6 frames (same scene, scatterers, LiDAR, labels), both through the
-/// pipeline into `cfar-ism` (K = 25).
+/// The simulator's ADC frames through `CascadeFrontend` with the exact TDMA index
+/// (`FrontendParams::exact_tdma_index`, the chain the cube level models and the one `simulate
+/// --radar-level adc` runs) against its cube-level synthesis of the same 6 frames (same scene,
+/// scatterers, LiDAR, labels), both through the pipeline into `cfar-ism` (K = 25).
 ///
 /// The two paths share everything but the thermal noise: the ADC path draws white ADC noise and
 /// the chain shapes it, the cube path draws the chain-shaped noise directly, so the two are
@@ -89,23 +90,25 @@ fn run_pipeline(
 /// * per frame, |ΔMAE| and |ΔmIoU| (ADC − cube) ≤ 1.5 × the largest cube-replica difference of
 ///   any frame, + ½·Δr·R/|Θ_valid| for MAE, + 0.005 for mIoU;
 /// * sequence means: |ΔMAE| ≤ 1.5 × the largest replica difference of the means + the same
-///   slack; |ΔmIoU| ≤ 1.5 × the replicas' + 0.01, where 0.01 is an allowance for a measured
-///   systematic difference (below);
+///   slack; |ΔmIoU| ≤ 1.5 × the replicas' + 0.01;
 /// * per frame, the share of columns whose first return agrees within ±1 bin with the
 ///   reference is ≥ the smallest replica share − 5 percentage points.
 ///
 /// A systematic difference between the paths (a gain error, a shifted bin, a wrong window)
-/// moves strong detections, which no noise realisation does, and breaks these bounds.
+/// moves strong detections, which no noise realisation does, and breaks these bounds. One did:
+/// with the frontend's default devkit TDMA index (1-based Δφ, a 2π/96-per-slot ramp across
+/// compact's ULA that shifts every azimuth by ≈ 0.2 padded columns, which the cube level does
+/// not model) the ADC path's mIoU was the higher in all six frames, per frame by up to 0.0221
+/// (bound 0.0219 on the rough-ground world) and by 0.0112 on the means (0.7039 vs 0.6927).
+/// Single-frame OS-CFAR first hits then differed from the cube path's in 2–9 of 64 columns per
+/// frame against 0–5 for the noise replicas; with the exact index in 0–6, as the replicas.
 ///
-/// Measured (seed 3, urban canyon, 3 replicas, the issue-11 world): replica envelope per frame
-/// |ΔMAE| 0.770 m, |ΔmIoU| 0.0062, ≥ 95.3 % of columns within one bin; of the means 0.204 m and
-/// 0.0009. ADC vs cube: per frame |ΔMAE| ≤ 1.03 m, |ΔmIoU| ≤ 0.0126, ≥ 93.8 % of columns;
-/// means mIoU 0.5794 vs 0.5716, MAE 11.98 vs 12.37 m. The ADC path's mIoU is the higher in all
-/// six frames, so 0.0078 of the mean mIoU difference is systematic, not noise: the cube path's
-/// chain-noise model (`radar/chain_noise.rs`) approximates the chain's noise correlation (the
-/// realism report's lag-1 figures), which changes how often OS-CFAR fires on noise. The 0.01
-/// allowance is the bound this test held before noise replicas existed; the gap is an open item
-/// of the simulator-realism issue.
+/// Measured (seed 3, urban canyon, 3 replicas, rough ground +10 dB, exact index): replica
+/// envelope per frame |ΔMAE| 0.615 m, |ΔmIoU| 0.0113, ≥ 95.3 % of columns within one bin; of
+/// the means 0.158 m and 0.0062. ADC vs cube: per frame |ΔMAE| ≤ 0.65 m, |ΔmIoU| ≤ 0.0102 (the
+/// ADC path higher in 4 of 6 frames), ≥ 92.2 % of columns; means mIoU 0.6959 vs 0.6927, MAE
+/// 6.68 vs 6.45 m. (On dense asphalt, 0 dB: means 0.6894 vs 0.6868, envelope 0.0032; devkit
+/// index 0.6904.)
 #[test]
 fn adc_level_through_the_frontend_matches_cube_level() {
     const NOISE_REPLICAS: u64 = 3;
@@ -129,7 +132,7 @@ fn adc_level_through_the_frontend_matches_cube_level() {
         })
         .collect();
     let mut adc_source = sim(frames, RadarLevel::Adc);
-    let mut frontend = CascadeFrontend::new(adc_source.sensor().clone(), FrontendParams::default()).unwrap();
+    let mut frontend = CascadeFrontend::new(adc_source.sensor().clone(), FrontendParams::exact_tdma_index()).unwrap();
     let adc = run_pipeline(&mut adc_source, Some(&mut frontend), &mut estimator, &mut labeler);
     for run in replicas.iter().chain([&cube, &adc]) {
         assert_eq!(run.report.frames.len(), frames, "{}", run.report.skip_summary());

@@ -187,7 +187,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "poses": "odometry (noisy) at the radar timestamps",
             "radar_level": match cfg.radar_level {
                 RadarLevel::Cube => "cube: synthesised directly (radar_ogm_sim::RadarModel::synthesize_cube)",
-                RadarLevel::Adc => "adc: adc/NNNNNN.npy through radar_ogm_frontend::CascadeFrontend (default params)",
+                RadarLevel::Adc => "adc: adc/NNNNNN.npy through radar_ogm_frontend::CascadeFrontend (FrontendParams::exact_tdma_index: the devkit chain with the exact 0-based TDMA step, the chain the cube level models)",
             },
             "config": serde_json::to_value(&cfg)?,
         });
@@ -197,7 +197,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut adc_level = match cfg.radar_level {
             RadarLevel::Cube => None,
             RadarLevel::Adc => {
-                let fe = CascadeFrontend::new(sensor.clone(), FrontendParams::default())
+                let fe = CascadeFrontend::new(sensor.clone(), FrontendParams::exact_tdma_index())
                     .with_context(|| format!("frontend for `{}`", sensor.name))?;
                 std::fs::create_dir_all(dir.join("adc")).with_context(|| format!("creating {}/adc", dir.display()))?;
                 Some((fe, AdcFrame::zeros(&sensor)))

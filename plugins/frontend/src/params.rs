@@ -68,6 +68,16 @@ impl FrontendParams {
         FrontendParams { tdma_correction: false, ..Default::default() }
     }
 
+    /// The devkit chain with the exact 0-based TDMA phase step (`tdma_devkit_index_offset`
+    /// false): the chain the simulator's cube level models (`radar_ogm_sim`, "TDMA"), and the
+    /// one `radar-ogm simulate --radar-level adc` runs on its ADC frames so that both levels
+    /// give one world. On `compact` (N_tx·D = 96) the devkit's 1-based index puts a
+    /// 2π/96-per-slot ramp across the ULA and shifts every azimuth by ≈ 0.2 padded columns;
+    /// on `radelft` (N_tx·D = 1536) the difference is within 0.002 dB at the peaks.
+    pub fn exact_tdma_index() -> Self {
+        FrontendParams { tdma_devkit_index_offset: false, ..Default::default() }
+    }
+
     /// Check the parameters against a sensor: the TDMA test needs at least one pair of
     /// overlapping virtual channels from consecutive TX slots, and the unfolded Doppler index
     /// (±N_tx·D/2 + D) must fit the int16 `dopplerFold` output.

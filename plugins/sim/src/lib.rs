@@ -35,8 +35,8 @@
 //!   probability ¾, at the preset's offset ±40 % (the campus' lawns: its fence 16 m from the
 //!   kerb, trees every 20 m).
 //! - **Radar-side structure**: facades as discrete 0–10 dBsm centres every 1–3 m over the
-//!   diffuse σ0; fence and rail posts 0–10 dBsm; road clutter on the dense-asphalt σ0 table
-//!   (a roughness offset is [`extract::ExtractParams::ground_roughness_db`], default 0 dB),
+//!   diffuse σ0; fence and rail posts 0–10 dBsm; road clutter at the rough end of phen. §1
+//!   (the dense-asphalt σ0 table + 10 dB, [`extract::ExtractParams::ground_roughness_db`]),
 //!   modulated by a world-fixed log-normal field (≈ 4 dB rms) plus 0–10 dBsm strong road points; every phase and
 //!   fluctuation tied to the scatterer and the geometry (frozen speckle: a stopped radar in a
 //!   static scene gets identical noise-free cubes; car fluctuation redraws per degree of

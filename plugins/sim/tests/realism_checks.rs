@@ -230,15 +230,15 @@ fn frozen_speckle_for_a_stopped_radar() {
 
 #[test]
 fn ground_roughness_scales_the_diffuse_ground_clutter_only() {
-    // The same scene and pose extracted at the default 0 dB and at 10 dB of roughness: every
+    // The same scene and pose extracted at 0 dB and at the default 10 dB of roughness: every
     // scatterer keeps its position and phase; diffuse ground patches gain exactly 10×, the
     // discrete strong road points and everything that is not ground keep their RCS.
     let params = SceneParams { actor_density: 0.0, route_length_m: 300.0, ..SceneParams::default() };
     let scene = generate(Preset::UrbanCanyon, 3, &params).unwrap();
-    assert_eq!(ExtractParams::default().ground_roughness_db, 0.0);
-    let rough_params = ExtractParams { ground_roughness_db: 10.0, ..ExtractParams::default() };
-    let mut ex_rough = Extractor::new(&scene, rough_params).unwrap();
-    let mut ex_smooth = Extractor::new(&scene, ExtractParams::default()).unwrap();
+    assert_eq!(ExtractParams::default().ground_roughness_db, 10.0);
+    let smooth = ExtractParams { ground_roughness_db: 0.0, ..ExtractParams::default() };
+    let mut ex_rough = Extractor::new(&scene, ExtractParams::default()).unwrap();
+    let mut ex_smooth = Extractor::new(&scene, smooth).unwrap();
     let (ego, mount) = stopped_at(&scene, 60.0);
     let (mut rough, mut plain) = (Vec::new(), Vec::new());
     ex_rough.extract(&scene, &scene.snapshot(1.0), &ego, &mount, &mut ChaCha8Rng::seed_from_u64(1), &mut rough);

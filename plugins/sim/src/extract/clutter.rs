@@ -1,7 +1,7 @@
 //! Road clutter (recommendation 8 and issue 11): patches on the height field on a polar grid
 //! around the radar, σ0 by grazing angle (the dry dense-asphalt table [`road_sigma0`] plus
 //! [`ExtractParams::ground_roughness_db`](super::ExtractParams::ground_roughness_db), default
-//! 0 dB; phen. §1 gives +5 … +10 dB for rough or porous surfaces) times the patch area, times
+//! +10 dB: rough or porous surface, phen. §1) times the patch area, times
 //! - a **log-normal spatial modulation** fixed in the world: a value-noise field in dB with
 //!   nodes every [`MODULATION_CELL_M`] m, node values N(0, 6 dB) bilinearly interpolated
 //!   (≈ 4 dB rms over the road: the interpolation averages E[Σw²] = 4/9 of the node variance);

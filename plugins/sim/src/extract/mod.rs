@@ -73,12 +73,13 @@ pub struct ExtractParams {
     /// Azimuth spacing of clutter patches, degrees.
     pub ground_azimuth_step_deg: f64,
     /// Roughness of the ground surface: dB added to the dry dense-asphalt σ0(ψ) table of
-    /// recommendation 8 ([`road_sigma0`]) for every diffuse ground patch, in [−20, 20]; the
-    /// discrete strong road points are not scaled. Phen. §1 gives +5 … +10 dB for rougher or
-    /// porous asphalt. Default 0 dB (the world every shipped model was trained on). At +10 dB
-    /// `cfar-ism` beats the no-radar prior on the test scene on both metrics, but the ADC and
-    /// cube paths then drift apart by more than their noise envelope (README "How hard the
-    /// world is"), so it is not the default yet.
+    /// recommendation 8 ([`road_sigma0`]) for every diffuse ground patch, in [−20, 20]. Phen. §1
+    /// gives +5 … +10 dB for rougher or porous asphalt; the default, 10 dB, is that range's rough
+    /// end. It was chosen by measurement (issue 11; README "How hard the world is"): at 0 dB
+    /// `cfar-ism`'s errors were 85–90 % early returns, at 10 dB its OS-CFAR thresholds rise
+    /// with the clutter and it trades early false alarms for missed returns as the thesis'
+    /// ISM does (IoU_free below IoU_unfree by less). The discrete strong road points are not
+    /// scaled.
     pub ground_roughness_db: f64,
     /// Add multipath ghosts.
     pub ghosts: bool,
@@ -98,7 +99,7 @@ impl Default for ExtractParams {
             ground_clutter: true,
             ground_range_step_m: 0.4,
             ground_azimuth_step_deg: 1.5,
-            ground_roughness_db: 0.0,
+            ground_roughness_db: 10.0,
             ghosts: true,
             ghost_max_range_m: 50.0,
             ghost_min_rcs_m2: 0.3,

@@ -108,6 +108,10 @@
 //! the frontend's azimuth by ≈ 0.2 padded columns: 2 of 10 off-grid peaks land one column
 //! over, magnitudes within 0.03 dB. The test prints each figure and holds it at ≈ 2.5× (the
 //! count of shifted peaks exactly). Wrong hypotheses at low SNR are not modelled.
+//! So `radar-ogm simulate --radar-level adc` runs the frontend with the exact index
+//! (`FrontendParams::exact_tdma_index`), and `tests/pipeline.rs` compares the two levels through
+//! it: with the devkit index the 0.2-column shift alone moved `cfar-ism`'s mIoU on compact by
+//! 0.011 on a 6-frame sequence, beyond the noise envelope (0.003 with the exact index).
 //!
 //! **Truncation.** A scatterer's PSF is evaluated only where it matters: per axis at most
 //! `psf_max_half_width_bins` native bins (default 16: the left-out level, reported by
