@@ -29,7 +29,7 @@ import torch.nn.functional as F
 
 from .geometry import Geometry
 
-ENCODERS = ("dse", "roldan", "projection", "doppler_mean", "doppler_max", "descriptor")
+ENCODERS = ("dse", "dse_maxskip", "roldan", "projection", "doppler_mean", "doppler_max", "descriptor")
 
 
 # ------------------------------------------------------------------------------------------
@@ -177,7 +177,7 @@ class DopplerDescriptor(nn.Module):
 
 
 def make_encoder(kind: str, doppler_bins: int, channels: int = 16, descriptor_k: int = 4) -> nn.Module | None:
-    if kind == "dse":
+    if kind in ("dse", "dse_maxskip"):
         return DopplerSpectrumEncoder(doppler_bins, channels)
     if kind == "roldan":
         return RoldanEncoder(doppler_bins, channels)
@@ -193,14 +193,24 @@ def make_encoder(kind: str, doppler_bins: int, channels: int = 16, descriptor_k:
 class RadarFrontEnd(nn.Module):
     """Raw (N, D, R, A) → normalised, encoded (N, C, R, A) at the physical grid. For the
     Doppler-mean / max variants the reduction comes first (on raw magnitude) and the
-    normalisation is fitted on the reduced map."""
+    normalisation is fitted on the reduced map.
+
+    `dse_maxskip` (not in the thesis; the shipped compact first-return model uses it, see
+    training/README.md): the DSE's C channels plus one more, the normalised cube's maximum over
+    Doppler in the same cell — a skip past the encoder, so the U-Net 3+ reads the Doppler-max
+    map next to the learned spectrum features (C + 1 channels). The normalisation is monotone,
+    so that channel is the normalised Doppler-max map; cells stay independent."""
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", channels: int = 16, descriptor_k: int = 4):
         super().__init__()
+        if encoder not in ENCODERS:
+            raise ValueError(f"unknown encoder `{encoder}`; expected one of {ENCODERS}")
         self.kind = encoder
         self.norm = InputNorm()
         self.encoder = make_encoder(encoder, geometry.doppler_bins, channels, descriptor_k)
         self.out_channels = 1 if self.encoder is None else self.encoder.out_channels
+        if encoder == "dse_maxskip":
+            self.out_channels += 1
 
     def reduce(self, x):
         if self.kind == "doppler_mean":
@@ -211,7 +221,12 @@ class RadarFrontEnd(nn.Module):
 
     def forward(self, x):
         x = self.norm(self.reduce(x))
-        return x if self.encoder is None else self.encoder(x)
+        if self.encoder is None:
+            return x
+        y = self.encoder(x)
+        if self.kind == "dse_maxskip":
+            y = torch.cat([y, x.amax(dim=1, keepdim=True)], dim=1)
+        return y
 
     @torch.no_grad()
     def fit_norm(self, raw: torch.Tensor) -> None:

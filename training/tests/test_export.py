@@ -19,14 +19,16 @@ def randomise_bn(model):
     return model
 
 
-@pytest.mark.parametrize("which", ["dse", "doppler_max", "descriptor", "polarnet", "temporal", "hazard",
-                                   "temporal_hazard"])
+@pytest.mark.parametrize("which", ["dse", "dse_maxskip", "doppler_max", "descriptor", "polarnet", "temporal",
+                                   "temporal_maxskip", "hazard", "temporal_hazard"])
 def test_export_round_trip(tmp_path, tiny2, which):
     torch.manual_seed(0)
     if which == "polarnet":
         model = PolarNetModel(tiny2, widths=(4, 8, 8))
     elif which in ("temporal", "temporal_hazard"):
         model = TemporalModel(tiny2, "dse", widths=(4, 8), head="hazard" if which == "temporal_hazard" else "softmax")
+    elif which == "temporal_maxskip":
+        model = TemporalModel(tiny2, "dse_maxskip", widths=(4, 8))
     elif which == "hazard":
         model = FirstReturnModel(tiny2, "dse", widths=(4, 8, 8), head="hazard")
     else:

@@ -2,8 +2,8 @@ import pytest
 import torch
 
 from radar_ogm_train.complexity import count_macs, count_params
-from radar_ogm_train.models import (ENCODERS, DopplerSpectrumEncoder, FirstReturnModel, PolarNetModel, TemporalModel,
-                                    padded_shape)
+from radar_ogm_train.models import (ENCODERS, DopplerSpectrumEncoder, FirstReturnModel, PolarNetModel, RadarFrontEnd,
+                                    TemporalModel, padded_shape)
 
 
 @pytest.mark.parametrize("encoder", ENCODERS)
@@ -20,12 +20,13 @@ def test_polarnet_and_temporal_shapes(geo, request):
     g = request.getfixturevalue(geo)
     p = PolarNetModel(g, widths=(4, 8, 8)).eval()
     assert p(torch.rand(2, 1, g.range_bins, g.azimuth_bins)).shape == (2, 1, g.range_bins, g.azimuth_bins)
-    t = TemporalModel(g, "dse", widths=(4, 8)).eval()
-    x = torch.rand(2, 3, g.doppler_bins, g.range_bins, g.azimuth_bins)
-    assert t(x).shape == (2, g.azimuth_bins, g.range_bins + 1)
-    feats = t.encoder_graph()(x[:, 0])
-    assert feats.shape == (2, 16, g.range_bins, g.azimuth_bins)
-    assert t.fusion_head_graph()(torch.stack([feats] * 3, 1)).shape == (2, g.azimuth_bins, g.range_bins + 1)
+    for encoder, channels in (("dse", 16), ("dse_maxskip", 17)):
+        t = TemporalModel(g, encoder, widths=(4, 8)).eval()
+        x = torch.rand(2, 3, g.doppler_bins, g.range_bins, g.azimuth_bins)
+        assert t(x).shape == (2, g.azimuth_bins, g.range_bins + 1)
+        feats = t.encoder_graph()(x[:, 0])
+        assert feats.shape == (2, channels, g.range_bins, g.azimuth_bins)
+        assert t.fusion_head_graph()(torch.stack([feats] * 3, 1)).shape == (2, g.azimuth_bins, g.range_bins + 1)
 
 
 def test_temporal_split_graphs_equal_the_whole_model(tiny):
@@ -56,6 +57,32 @@ def test_dse_keeps_cells_independent(tiny):
     assert changed[5, 7], "the perturbed cell changes"
     changed[5, 7] = False
     assert not changed.any(), "no other cell changes"
+
+
+def test_dse_maxskip_adds_the_doppler_max_and_keeps_cells_independent(tiny):
+    torch.manual_seed(0)
+    front = RadarFrontEnd(tiny, "dse_maxskip", channels=6)
+    front.fit_norm(torch.rand(4, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3)
+    front.eval()
+    plain = RadarFrontEnd(tiny, "dse", channels=6)
+    plain.load_state_dict(front.state_dict())
+    plain.eval()
+    x = torch.rand(1, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3
+    y = front(x)
+    assert y.shape == (1, 7, tiny.range_bins, tiny.azimuth_bins) and front.out_channels == 7
+    assert torch.equal(y[:, :6], plain(x)), "the first C channels are the DSE's"
+    assert torch.allclose(y[:, 6:], front.norm(x.amax(dim=1, keepdim=True)), atol=1e-6), "the last is the normalised max"
+    x2 = x.clone()
+    x2[0, :, 5, 7] = torch.rand(tiny.doppler_bins) * 10
+    changed = (front(x2) - y).abs().amax(dim=1)[0] > 0
+    assert changed[5, 7]
+    changed[5, 7] = False
+    assert not changed.any(), "no other cell changes"
+
+
+def test_unknown_encoder_is_refused(tiny):
+    with pytest.raises(ValueError, match="unknown encoder `dse_typo`"):
+        RadarFrontEnd(tiny, "dse_typo")
 
 
 def test_dse_doppler_reduction_matches_thesis():
