@@ -11,8 +11,10 @@
 #    models/<name>.onnx (+ .card.json and parity fixtures) from the best validation checkpoint;
 # 4. the test-scene table with the two controls (no-radar prior, shuffled radar) into
 #    models/<name>.eval.json, merged into the model card with the dataset command.
-# `temporal` starts from runs/first_return/best.pt (trained first if absent). A run that stops
-# can be continued with RESUME=1.
+# `first_return` is warm-started from runs/first_return_doppler_max/best.pt and `temporal` from
+# runs/first_return/best.pt; each is trained first if absent, so one command reproduces every
+# stage, and the card's `training.total_train_time_s` sums the stages. A run that stops can be
+# continued with RESUME=1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 name=${1:?usage: scripts/train-model.sh first_return|first_return_doppler_max|polarnet|temporal}
@@ -29,9 +31,15 @@ if [ ! -f data/sim/scene_7/first_return.npy ]; then
   target/release/radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim
 fi
 extra=()
+previous=()
+if [ "$name" = first_return ]; then
+  [ -f runs/first_return_doppler_max/best.pt ] || "$0" first_return_doppler_max
+  previous=(--previous-stage models/first_return_doppler_max.card.json)
+fi
 if [ "$name" = temporal ]; then
   [ -f runs/first_return/best.pt ] || "$0" first_return
   extra+=(--init-from runs/first_return/best.pt)
+  previous=(--previous-stage models/first_return.card.json)
 fi
 [ "${RESUME:-0}" = 1 ] && extra+=(--resume)
 mkdir -p runs models
@@ -43,5 +51,5 @@ if [ "$name" = temporal ]; then cards=(models/temporal_encoder.card.json models/
 for card in "${cards[@]}"; do
   .venv/bin/python -m radar_ogm_train.card "$card" "models/$name.eval.json" \
     --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim" \
-    --reproduce "scripts/train-model.sh $name"
+    --reproduce "scripts/train-model.sh $name" "${previous[@]}"
 done

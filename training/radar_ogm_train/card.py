@@ -14,11 +14,28 @@ import json
 from pathlib import Path
 
 
-def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: str) -> dict:
+def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: str,
+             previous_stages: list[Path] | None = None) -> dict:
+    """`previous_stages`: the cards of the models this one was initialised from (its
+    `init_from` chain); their training times are listed and summed into
+    `training.total_train_time_s`, the cost of reproducing this model from scratch."""
     card = json.loads(card_path.read_text())
     ev = json.loads(eval_path.read_text())
     card.setdefault("training", {})["dataset_command"] = dataset_command
     card["training"]["reproduce"] = reproduce
+    total = float(card["training"].get("train_time_s", 0.0))
+    stages = []
+    for prev in previous_stages or []:
+        try:
+            pt = json.loads(Path(prev).read_text())["training"]
+        except (OSError, KeyError, json.JSONDecodeError) as e:
+            raise SystemExit(f"{prev}: not a completed model card ({e})")
+        prev_total = float(pt.get("total_train_time_s", pt.get("train_time_s", 0.0)))
+        stages.append({"card": Path(prev).name, "reproduce": pt.get("reproduce"), "total_train_time_s": prev_total})
+        total += prev_total
+    if stages:
+        card["training"]["previous_stages"] = stages
+    card["training"]["total_train_time_s"] = total
     rows = ev["rows"]
     keep = ("iou_free", "iou_unfree", "miou", "mae_m", "mae_var_m2", "frames")
     card["test_controls"] = {
@@ -39,8 +56,10 @@ def main(argv=None) -> int:
     ap.add_argument("eval")
     ap.add_argument("--dataset-command", required=True)
     ap.add_argument("--reproduce", required=True)
+    ap.add_argument("--previous-stage", action="append", default=[],
+                    help="card of a model this one was initialised from (repeatable)")
     a = ap.parse_args(argv)
-    complete(Path(a.card), Path(a.eval), a.dataset_command, a.reproduce)
+    complete(Path(a.card), Path(a.eval), a.dataset_command, a.reproduce, [Path(p) for p in a.previous_stage])
     return 0
 
 

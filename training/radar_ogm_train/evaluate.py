@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from .data import FrameDataset, Scene, find_scenes
 from .metrics import SequenceMetrics, first_return_from_open
-from .models import PolarNetModel, TemporalModel, build_model, model_input
+from .models import PolarNetModel, build_model, model_input
 
 
 def column_prior(train: list[Scene]) -> np.ndarray:
@@ -34,12 +34,7 @@ def column_prior(train: list[Scene]) -> np.ndarray:
 
 def load_model(path: str, geometry) -> torch.nn.Module:
     ck = torch.load(path, map_location="cpu", weights_only=False)
-    mc = ck["config"]["model"]
-    if mc.get("kind") == "temporal":
-        m = TemporalModel(geometry, mc.get("encoder", "dse"), tuple(mc.get("widths")), mc.get("enc_channels", 16),
-                          mc.get("cat_channels"), mc.get("frames", 3), mc.get("head", "softmax"))
-    else:
-        m = build_model(mc, geometry)
+    m = build_model(ck["config"]["model"], geometry)  # every kind, temporal included
     m.load_state_dict(ck["model"])
     return m.eval()
 

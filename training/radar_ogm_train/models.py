@@ -30,6 +30,7 @@ import torch.nn.functional as F
 from .geometry import Geometry
 
 ENCODERS = ("dse", "dse_maxskip", "roldan", "projection", "doppler_mean", "doppler_max", "descriptor")
+MAXSKIP_NORMS = ("cube", "own")
 
 
 # ------------------------------------------------------------------------------------------
@@ -199,18 +200,32 @@ class RadarFrontEnd(nn.Module):
     training/README.md): the DSE's C channels plus one more, the normalised cube's maximum over
     Doppler in the same cell — a skip past the encoder, so the U-Net 3+ reads the Doppler-max
     map next to the learned spectrum features (C + 1 channels). The normalisation is monotone,
-    so that channel is the normalised Doppler-max map; cells stay independent."""
+    so that channel is the normalised Doppler-max map; cells stay independent.
 
-    def __init__(self, geometry: Geometry, encoder: str = "dse", channels: int = 16, descriptor_k: int = 4):
+    `maxskip_norm` (only for `dse_maxskip`): `"cube"` (default) takes the skip channel from the
+    normalised cube, i.e. norm_cube(max_D x); `"own"` gives the skip its own `InputNorm`
+    (`skip_norm`) fitted on the Doppler-max map, i.e. norm_max(max_D x) — exactly the input of a
+    `doppler_max` model, so that such a model's backbone can warm-start this one
+    (`warm_start_from_doppler_max`)."""
+
+    def __init__(self, geometry: Geometry, encoder: str = "dse", channels: int = 16, descriptor_k: int = 4,
+                 maxskip_norm: str = "cube"):
         super().__init__()
         if encoder not in ENCODERS:
             raise ValueError(f"unknown encoder `{encoder}`; expected one of {ENCODERS}")
+        if maxskip_norm not in MAXSKIP_NORMS:
+            raise ValueError(f"unknown maxskip_norm `{maxskip_norm}`; expected one of {MAXSKIP_NORMS}")
+        if maxskip_norm != "cube" and encoder != "dse_maxskip":
+            raise ValueError(f"maxskip_norm `{maxskip_norm}` needs encoder `dse_maxskip`, not `{encoder}`")
         self.kind = encoder
         self.norm = InputNorm()
         self.encoder = make_encoder(encoder, geometry.doppler_bins, channels, descriptor_k)
         self.out_channels = 1 if self.encoder is None else self.encoder.out_channels
+        self.maxskip_norm = maxskip_norm
         if encoder == "dse_maxskip":
             self.out_channels += 1
+            if maxskip_norm == "own":
+                self.skip_norm = InputNorm()
 
     def reduce(self, x):
         if self.kind == "doppler_mean":
@@ -219,18 +234,24 @@ class RadarFrontEnd(nn.Module):
             return x.amax(dim=1, keepdim=True)
         return x
 
-    def forward(self, x):
-        x = self.norm(self.reduce(x))
+    def forward(self, raw):
+        x = self.norm(self.reduce(raw))
         if self.encoder is None:
             return x
         y = self.encoder(x)
         if self.kind == "dse_maxskip":
-            y = torch.cat([y, x.amax(dim=1, keepdim=True)], dim=1)
+            if self.maxskip_norm == "own":
+                skip = self.skip_norm(raw.amax(dim=1, keepdim=True))
+            else:
+                skip = x.amax(dim=1, keepdim=True)
+            y = torch.cat([y, skip], dim=1)
         return y
 
     @torch.no_grad()
     def fit_norm(self, raw: torch.Tensor) -> None:
         self.norm.fit(self.reduce(raw))
+        if self.kind == "dse_maxskip" and self.maxskip_norm == "own":
+            self.skip_norm.fit(raw.amax(dim=1, keepdim=True))
 
 
 # ------------------------------------------------------------------------------------------
@@ -378,11 +399,12 @@ class FirstReturnModel(nn.Module):
     kind = "first_return"
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
-                 cat_channels: int | None = None, descriptor_k: int = 4, head: str = "softmax"):
+                 cat_channels: int | None = None, descriptor_k: int = 4, head: str = "softmax",
+                 maxskip_norm: str = "cube"):
         super().__init__()
         self.geometry = geometry
         self.variant = encoder
-        self.front = RadarFrontEnd(geometry, encoder, enc_channels, descriptor_k)
+        self.front = RadarFrontEnd(geometry, encoder, enc_channels, descriptor_k, maxskip_norm)
         self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
 
     def forward(self, radar_cube):
@@ -451,12 +473,12 @@ class TemporalModel(nn.Module):
     kind = "temporal"
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
-                 cat_channels: int | None = None, frames: int = 3, head: str = "softmax"):
+                 cat_channels: int | None = None, frames: int = 3, head: str = "softmax", maxskip_norm: str = "cube"):
         super().__init__()
         self.geometry = geometry
         self.variant = encoder
         self.frames = frames
-        self.front = RadarFrontEnd(geometry, encoder, enc_channels)
+        self.front = RadarFrontEnd(geometry, encoder, enc_channels, maxskip_norm=maxskip_norm)
         self.fusion = TemporalFusion(self.front.out_channels, frames)
         self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
 
@@ -570,18 +592,57 @@ class PolarNetModel(nn.Module):
 def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
     """A model from a config's `model` section: {"kind": "first_return" | "temporal" |
     "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null,
-    "head": "softmax" | "hazard"}."""
+    "head": "softmax" | "hazard", "maxskip_norm": "cube" | "own"}."""
     kind = cfg.get("kind", "first_return")
     widths = tuple(cfg.get("widths", (8, 16, 32, 64, 128)))
     if kind == "first_return":
         return FirstReturnModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
-                                cfg.get("cat_channels"), cfg.get("descriptor_k", 4), cfg.get("head", "softmax"))
+                                cfg.get("cat_channels"), cfg.get("descriptor_k", 4), cfg.get("head", "softmax"),
+                                cfg.get("maxskip_norm", "cube"))
     if kind == "temporal":
         return TemporalModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
-                             cfg.get("cat_channels"), cfg.get("frames", 3), cfg.get("head", "softmax"))
+                             cfg.get("cat_channels"), cfg.get("frames", 3), cfg.get("head", "softmax"),
+                             cfg.get("maxskip_norm", "cube"))
     if kind == "polarnet":
         return PolarNetModel(geometry, tuple(cfg.get("widths", (16, 32, 64, 128))))
     raise ValueError(f"unknown model kind `{kind}` (first_return, temporal, polarnet)")
+
+
+@torch.no_grad()
+def warm_start_from_doppler_max(model: FirstReturnModel, source: FirstReturnModel) -> None:
+    """Initialise a full-cube `dse_maxskip` model (with `maxskip_norm: "own"`) from a trained
+    `doppler_max` model of the same backbone, so that it starts as exactly that model: the
+    backbone and head are copied; the first backbone conv reads the Doppler-max skip (the last
+    input channel) with the source's weights and the DSE's C channels with zero weights; the
+    skip's normalisation is the source's. The DSE and the cube normalisation keep their own
+    initialisation (the first gradient step makes the DSE's weights matter). Raises
+    `ValueError` if the two models do not fit together."""
+    if not isinstance(model, FirstReturnModel) or not isinstance(source, FirstReturnModel):
+        raise ValueError("warm start needs two single-frame first-return models")
+    if source.front.kind != "doppler_max":
+        raise ValueError(f"warm start needs a `doppler_max` source model, not `{source.front.kind}`")
+    if model.front.kind != "dse_maxskip" or model.front.maxskip_norm != "own":
+        raise ValueError("warm start from a Doppler-max model needs encoder `dse_maxskip` with maxskip_norm `own`")
+    dst = model.backbone.state_dict()
+    src = source.backbone.state_dict()
+    if set(dst) != set(src):
+        raise ValueError("warm start: the backbones differ (widths, cat_channels or head)")
+    first = "unet.enc.0.0.0.weight"
+    for key, value in src.items():
+        if key == first:
+            if dst[key].shape[1] != model.front.out_channels or value.shape[1] != 1 \
+                    or dst[key].shape[0] != value.shape[0] or dst[key].shape[2:] != value.shape[2:]:
+                raise ValueError(f"warm start: first conv {tuple(value.shape)} cannot seed {tuple(dst[key].shape)}")
+            w = torch.zeros_like(dst[key])
+            w[:, -1:] = value
+            dst[key] = w
+        elif dst[key].shape != value.shape:
+            raise ValueError(f"warm start: backbone tensor `{key}` is {tuple(value.shape)} in the source, "
+                             f"{tuple(dst[key].shape)} here")
+        else:
+            dst[key] = value.clone()
+    model.backbone.load_state_dict(dst)
+    model.front.skip_norm.load_state_dict(source.front.norm.state_dict())
 
 
 def model_input(model: nn.Module, cube: torch.Tensor) -> torch.Tensor:

@@ -36,7 +36,7 @@ from tqdm import tqdm
 from . import losses as L
 from .data import FrameDataset, Scene, find_scenes, loso_splits, protocol_split
 from .metrics import SequenceMetrics, first_return_from_open
-from .models import PolarNetModel, TemporalModel, build_model, model_input
+from .models import PolarNetModel, TemporalModel, build_model, model_input, warm_start_from_doppler_max
 
 DEFAULTS = {
     "name": "model",
@@ -176,7 +176,7 @@ class Trainer:
             # The temporal config restates the single-frame architecture (evaluation and export
             # rebuild the model from it), so it must be the one of the checkpoint.
             defaults = {"encoder": "dse", "widths": [8, 16, 32, 64, 128], "enc_channels": 16, "cat_channels": None,
-                        "head": "softmax"}
+                        "head": "softmax", "maxskip_norm": "cube"}
             for key, default in defaults.items():
                 want = ck["config"]["model"].get(key, default)
                 have = cfg["model"].get(key, default)
@@ -193,7 +193,26 @@ class Trainer:
         model = build_model(cfg["model"], self.geometry)
         if not isinstance(model, PolarNetModel):
             self.fit_norm(model)
+        if cfg.get("init_from"):
+            self.init_single_frame(model, cfg["init_from"])
         return model
+
+    def init_single_frame(self, model, path: str) -> None:
+        """`init_from` for a single-frame model: a checkpoint of the same architecture is loaded
+        as it is (training goes on from it, with a fresh optimiser and schedule); a `doppler_max`
+        checkpoint warm-starts a `dse_maxskip` model with `maxskip_norm: "own"`
+        (`warm_start_from_doppler_max`: it starts as exactly that model)."""
+        if self.kind != "first_return":
+            raise ValueError(f"init_from is for first-return and temporal models, not `{self.kind}`")
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+        src_cfg = ck["config"]["model"]
+        source = build_model(src_cfg, self.geometry)
+        source.load_state_dict(ck["model"])
+        if src_cfg.get("encoder", "dse") == self.cfg["model"].get("encoder", "dse") and \
+                set(source.state_dict()) == set(model.state_dict()):
+            model.load_state_dict(ck["model"])
+        else:
+            warm_start_from_doppler_max(model, source)
 
     @torch.no_grad()
     def fit_norm(self, model) -> None:

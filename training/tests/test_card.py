@@ -14,7 +14,30 @@ def test_card_gains_dataset_command_reproduce_and_controls(tmp_path):
     back = json.loads(card.read_text())
     assert back == out
     assert back["training"] == {"seed": 0, "dataset_command": "radar-ogm simulate --seed 0",
-                                "reproduce": "scripts/train-model.sh m"}
+                                "reproduce": "scripts/train-model.sh m", "total_train_time_s": 0.0}
     assert back["test_controls"]["shuffled_input"]["mae_m"] == 20.0
     assert "loss" not in back["test_controls"]["model"]
     assert back["file"] == "m.onnx"
+
+
+def test_card_sums_the_training_time_of_previous_stages(tmp_path):
+    row = {"iou_free": 0.7, "iou_unfree": 0.6, "miou": 0.65, "mae_m": 7.0, "mae_var_m2": 1.0, "frames": 5}
+    ev = tmp_path / "e.json"
+    ev.write_text(json.dumps({"evaluated": "test", "rows": {"model": row}}))
+    first = tmp_path / "a.card.json"
+    first.write_text(json.dumps({"training": {"train_time_s": 100.0}}))
+    complete(first, ev, "sim", "train a")
+    second = tmp_path / "b.card.json"
+    second.write_text(json.dumps({"training": {"train_time_s": 50.0}}))
+    complete(second, ev, "sim", "train b", [first])
+    third = tmp_path / "c.card.json"
+    third.write_text(json.dumps({"training": {"train_time_s": 7.0}}))
+    out = complete(third, ev, "sim", "train c", [second])
+    assert out["training"]["total_train_time_s"] == 157.0, "the chain a → b → c"
+    assert out["training"]["previous_stages"] == [{"card": "b.card.json", "reproduce": "train b",
+                                                   "total_train_time_s": 150.0}]
+    broken = tmp_path / "broken.card.json"
+    broken.write_text("{")
+    import pytest
+    with pytest.raises(SystemExit, match="broken.card.json"):
+        complete(third, ev, "sim", "train c", [broken])

@@ -20,7 +20,7 @@ def randomise_bn(model):
 
 
 @pytest.mark.parametrize("which", ["dse", "dse_maxskip", "doppler_max", "descriptor", "polarnet", "temporal",
-                                   "temporal_maxskip", "hazard", "temporal_hazard"])
+                                   "temporal_maxskip", "maxskip_own", "hazard", "temporal_hazard"])
 def test_export_round_trip(tmp_path, tiny2, which):
     torch.manual_seed(0)
     if which == "polarnet":
@@ -29,6 +29,9 @@ def test_export_round_trip(tmp_path, tiny2, which):
         model = TemporalModel(tiny2, "dse", widths=(4, 8), head="hazard" if which == "temporal_hazard" else "softmax")
     elif which == "temporal_maxskip":
         model = TemporalModel(tiny2, "dse_maxskip", widths=(4, 8))
+    elif which == "maxskip_own":
+        model = FirstReturnModel(tiny2, "dse_maxskip", widths=(4, 8, 8), maxskip_norm="own")
+        model.front.fit_norm(torch.rand(2, tiny2.doppler_bins, tiny2.range_bins, tiny2.azimuth_bins) * 2)
     elif which == "hazard":
         model = FirstReturnModel(tiny2, "dse", widths=(4, 8, 8), head="hazard")
     else:

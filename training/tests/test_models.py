@@ -3,7 +3,7 @@ import torch
 
 from radar_ogm_train.complexity import count_macs, count_params
 from radar_ogm_train.models import (ENCODERS, DopplerSpectrumEncoder, FirstReturnModel, PolarNetModel, RadarFrontEnd,
-                                    TemporalModel, padded_shape)
+                                    TemporalModel, padded_shape, warm_start_from_doppler_max)
 
 
 @pytest.mark.parametrize("encoder", ENCODERS)
@@ -78,6 +78,65 @@ def test_dse_maxskip_adds_the_doppler_max_and_keeps_cells_independent(tiny):
     assert changed[5, 7]
     changed[5, 7] = False
     assert not changed.any(), "no other cell changes"
+
+
+def test_maxskip_own_norm_is_the_doppler_max_models_input(tiny):
+    torch.manual_seed(0)
+    raw = torch.rand(4, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3
+    front = RadarFrontEnd(tiny, "dse_maxskip", channels=6, maxskip_norm="own")
+    front.fit_norm(raw)
+    front.eval()
+    dmax = RadarFrontEnd(tiny, "doppler_max")
+    dmax.fit_norm(raw)
+    x = torch.rand(1, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3
+    assert torch.equal(front(x)[:, 6:], dmax(x)), "the skip is the Doppler-max model's normalised input"
+    assert float(front.skip_norm.scale) != float(front.norm.scale), "the skip has its own normalisation"
+    with pytest.raises(ValueError, match="unknown maxskip_norm `cubes`"):
+        RadarFrontEnd(tiny, "dse_maxskip", maxskip_norm="cubes")
+    with pytest.raises(ValueError, match="needs encoder `dse_maxskip`"):
+        RadarFrontEnd(tiny, "dse", maxskip_norm="own")
+
+
+def _randomise_bn(model):
+    with torch.no_grad():
+        for mod in model.modules():
+            if isinstance(mod, torch.nn.BatchNorm2d) or isinstance(mod, torch.nn.BatchNorm3d):
+                mod.running_mean.uniform_(-0.5, 0.5)
+                mod.running_var.uniform_(0.5, 2.0)
+                mod.weight.uniform_(0.5, 1.5)
+                mod.bias.uniform_(-0.2, 0.2)
+    return model
+
+
+def test_warm_start_from_doppler_max_starts_as_that_model(tiny):
+    torch.manual_seed(0)
+    raw = torch.rand(4, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3
+    source = FirstReturnModel(tiny, "doppler_max", widths=(4, 8, 8))
+    source.front.fit_norm(raw * 2)
+    _randomise_bn(source)
+    model = FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8, 8), enc_channels=6, maxskip_norm="own")
+    model.front.fit_norm(raw)
+    warm_start_from_doppler_max(model, source)
+    x = torch.rand(3, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3
+    source.eval(), model.eval()
+    assert torch.allclose(model(x), source(x), atol=1e-6), "eval mode: the same function"
+    source.train(), model.train()
+    assert torch.allclose(model(x), source(x), atol=1e-5), "train mode (batch statistics): the same function"
+    # one gradient step reaches the DSE through the zero-initialised weights of its channels
+    model.train()
+    model(x).logsumexp(-1).sum().backward()
+    assert model.backbone.unet.enc[0][0][0].weight.grad[:, :6].abs().sum() > 0
+
+
+def test_warm_start_refuses_models_that_do_not_fit(tiny):
+    source = FirstReturnModel(tiny, "doppler_max", widths=(4, 8, 8))
+    with pytest.raises(ValueError, match="maxskip_norm `own`"):
+        warm_start_from_doppler_max(FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8, 8)), source)
+    with pytest.raises(ValueError, match="backbones differ"):
+        warm_start_from_doppler_max(FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8), maxskip_norm="own"), source)
+    with pytest.raises(ValueError, match="`doppler_max` source"):
+        warm_start_from_doppler_max(FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8, 8), maxskip_norm="own"),
+                                    FirstReturnModel(tiny, "dse", widths=(4, 8, 8)))
 
 
 def test_unknown_encoder_is_refused(tiny):

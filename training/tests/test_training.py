@@ -170,3 +170,53 @@ def test_evaluate_reports_model_shuffled_and_prior(dataset, tmp_path):
     for a in range(t.shape[1]):  # the prior minimises the training MAE of its column
         costs = [np.abs(t[:, a] - k).sum() for k in range(17)]
         assert costs[prior[a]] == min(costs)
+
+
+def test_init_from_a_doppler_max_checkpoint_warm_starts_the_full_cube_model(dataset, tmp_path):
+    """`init_from` on a single-frame config: a Doppler-max checkpoint warm-starts a `dse_maxskip`
+    model (`maxskip_norm: "own"`), which then computes exactly the source model's output; a
+    checkpoint of the same architecture is loaded as it is; other pairs are refused."""
+    src_cfg = tiny_cfg(steps_per_epoch=2)
+    src_cfg["model"] = {"kind": "first_return", "encoder": "doppler_max", "widths": [4, 8]}
+    src = Trainer(src_cfg, dataset, tmp_path / "dmax", quiet=True)
+    src.fit()
+    ck = str(tmp_path / "dmax" / "best.pt")
+    src.load_best()
+    cfg = tiny_cfg(steps_per_epoch=2, init_from=ck)
+    cfg["model"] = {"kind": "first_return", "encoder": "dse_maxskip", "widths": [4, 8], "maxskip_norm": "own"}
+    tr = Trainer(cfg, dataset, tmp_path / "cube", quiet=True)
+    x = torch.stack([tr.train_set[i]["cube"] for i in range(3)])
+    src.model.eval(), tr.model.eval()
+    with torch.no_grad():
+        assert torch.allclose(tr.model(x), src.model(x), atol=1e-5)
+    tr.fit()
+    same = Trainer(dict(src_cfg, init_from=ck), dataset, tmp_path / "again", quiet=True)
+    same.model.eval()
+    with torch.no_grad():
+        assert torch.equal(same.model(x), src.model(x)), "same architecture: the checkpoint as it is"
+    bad = tiny_cfg(steps_per_epoch=2, init_from=ck)  # a plain DSE cannot take a Doppler-max backbone
+    with pytest.raises(ValueError, match="maxskip_norm `own`"):
+        Trainer(bad, dataset, tmp_path / "bad", quiet=True)
+
+
+def test_evaluate_loads_every_model_kind_from_its_checkpoint(tmp_path):
+    """`evaluate.load_model` rebuilds a checkpoint's model from its config, including a temporal
+    model whose `dse_maxskip` skip has its own normalisation (`maxskip_norm: "own"`)."""
+    from radar_ogm_train.evaluate import load_model
+    from radar_ogm_train.geometry import Geometry
+    from radar_ogm_train.models import build_model
+
+    g = Geometry.tiny(16, 8, 16)
+    for mc in ({"kind": "temporal", "encoder": "dse_maxskip", "widths": [4, 8], "maxskip_norm": "own", "frames": 3},
+               {"kind": "first_return", "encoder": "dse_maxskip", "widths": [4, 8], "maxskip_norm": "own"},
+               {"kind": "polarnet", "widths": [4, 8]}):
+        torch.manual_seed(0)
+        m = build_model(mc, g).eval()
+        path = tmp_path / f"{mc['kind']}.pt"
+        torch.save({"config": {"model": mc}, "model": m.state_dict()}, path)
+        back = load_model(str(path), g)
+        x = torch.rand(2, 3, g.doppler_bins, g.range_bins, g.azimuth_bins) if mc["kind"] == "temporal" else (
+            torch.rand(2, 1, g.range_bins, g.azimuth_bins) if mc["kind"] == "polarnet"
+            else torch.rand(2, g.doppler_bins, g.range_bins, g.azimuth_bins))
+        with torch.no_grad():
+            assert torch.equal(back(x), m(x)), mc["kind"]
