@@ -645,8 +645,9 @@ pub fn ensure_main_job_data(dir: &Path, frames: usize) -> Result<()> {
     // `version` changes whenever the simulated world does, so that a cache of an older world is
     // regenerated (3: road users yield to the ego, stops at junctions, per-sensor noise picks;
     // 4: busy junction-traffic test scene, nothing static on the carriageway; 5: rough ground,
-    // σ0 + 10 dB).
-    let want = serde_json::json!({"frames": frames, "seed": 0, "geometry": "compact", "scenes": [2, 6], "version": 5,
+    // σ0 + 10 dB; 6: junction-traffic with twice the traffic, detached buildings on every side,
+    // corners that follow the layout, fewer parked cars).
+    let want = serde_json::json!({"frames": frames, "seed": 0, "geometry": "compact", "scenes": [2, 6], "version": 6,
         "config": serde_json::from_str::<serde_json::Value>(MAIN_JOB_SIM_CONFIG).unwrap_or_default()});
     // A cache with at least `frames` frames of the same world is reused (runs are capped by
     // `--frames`).

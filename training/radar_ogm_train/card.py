@@ -15,10 +15,14 @@ from pathlib import Path
 
 
 def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: str,
-             previous_stages: list[Path] | None = None) -> dict:
+             previous_stages: list[Path] | None = None, retest: str | None = None) -> dict:
     """`previous_stages`: the cards of the models this one was initialised from (its
     `init_from` chain); their training times are listed and summed into
-    `training.total_train_time_s`, the cost of reproducing this model from scratch."""
+    `training.total_train_time_s`, the cost of reproducing this model from scratch.
+
+    `retest`: the test scene changed after training (its train and validation scenes did not):
+    `metrics.test` is replaced by the evaluation's model row and `metrics.test_note` says why
+    and how it was measured; without it `metrics.test` stays what the training run measured."""
     card = json.loads(card_path.read_text())
     ev = json.loads(eval_path.read_text())
     card.setdefault("training", {})["dataset_command"] = dataset_command
@@ -46,6 +50,11 @@ def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: 
                  "the cube of a frame of the first training scene instead (frame k gets frame k mod n); "
                  "prior: the no-radar per-column median first return of the training scenes.",
     }
+    if retest is not None:
+        metrics = card.setdefault("metrics", {})
+        metrics["test"] = {k: v for k, v in rows["model"].items()}
+        source = {k: ev[k] for k in ("checkpoint", "onnx", "onnx_head") if k in ev}
+        metrics["test_note"] = f"{retest} (re-evaluated from {json.dumps(source)})"
     card_path.write_text(json.dumps(card, indent=2))
     return card
 
@@ -58,8 +67,12 @@ def main(argv=None) -> int:
     ap.add_argument("--reproduce", required=True)
     ap.add_argument("--previous-stage", action="append", default=[],
                     help="card of a model this one was initialised from (repeatable)")
+    ap.add_argument("--retest", metavar="REASON",
+                    help="the test scene changed after training: replace metrics.test by the evaluation "
+                         "and record REASON")
     a = ap.parse_args(argv)
-    complete(Path(a.card), Path(a.eval), a.dataset_command, a.reproduce, [Path(p) for p in a.previous_stage])
+    complete(Path(a.card), Path(a.eval), a.dataset_command, a.reproduce, [Path(p) for p in a.previous_stage],
+             a.retest)
     return 0
 
 

@@ -41,3 +41,18 @@ def test_card_sums_the_training_time_of_previous_stages(tmp_path):
     import pytest
     with pytest.raises(SystemExit, match="broken.card.json"):
         complete(third, ev, "sim", "train c", [broken])
+
+
+def test_retest_replaces_the_test_metrics_and_says_why(tmp_path):
+    train_row = {"miou": 0.8, "mae_m": 5.0, "frames": 5, "loss": 0.1}
+    new_row = {"iou_free": 0.7, "iou_unfree": 0.6, "miou": 0.65, "mae_m": 7.0, "mae_var_m2": 1.0, "frames": 5}
+    ev = tmp_path / "e.json"
+    ev.write_text(json.dumps({"onnx": "models/m.onnx", "evaluated": "test", "rows": {"model": new_row}}))
+    card = tmp_path / "m.card.json"
+    card.write_text(json.dumps({"training": {"train_time_s": 1.0}, "metrics": {"val": {"mae_m": 6.0}, "test": train_row}}))
+    kept = complete(card, ev, "sim", "train m")
+    assert kept["metrics"]["test"] == train_row and "test_note" not in kept["metrics"], "no retest: as trained"
+    out = complete(card, ev, "sim", "train m", retest="scene 6 changed")
+    assert out["metrics"]["test"] == new_row and out["metrics"]["val"] == {"mae_m": 6.0}
+    assert out["metrics"]["test_note"].startswith("scene 6 changed") and "models/m.onnx" in out["metrics"]["test_note"]
+    assert json.loads(card.read_text()) == out

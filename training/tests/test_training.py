@@ -220,3 +220,57 @@ def test_evaluate_loads_every_model_kind_from_its_checkpoint(tmp_path):
             else torch.rand(2, g.doppler_bins, g.range_bins, g.azimuth_bins))
         with torch.no_grad():
             assert torch.equal(back(x), m(x)), mc["kind"]
+
+
+@pytest.mark.parametrize("mc", [
+    {"kind": "first_return", "encoder": "dse_maxskip", "widths": [4, 8], "maxskip_norm": "own"},
+    {"kind": "polarnet", "widths": [4, 8]},
+    {"kind": "temporal", "encoder": "dse_maxskip", "widths": [4, 8], "maxskip_norm": "own", "frames": 3},
+], ids=["first_return", "polarnet", "temporal"])
+def test_evaluate_scores_an_onnx_graph_as_its_checkpoint(dataset, tmp_path, mc):
+    """`evaluate --onnx` (a shipped graph, no checkpoint) gives the checkpoint's table: the same
+    frames, and metrics equal to float tolerance, for every exported kind (the temporal model
+    as its encoder and fusion head)."""
+    from radar_ogm_train import evaluate
+    from radar_ogm_train.export import export_trained
+    from radar_ogm_train.geometry import Geometry
+    from radar_ogm_train.models import build_model
+
+    g = Geometry.tiny(16, 8, 16)
+    torch.manual_seed(3)
+    m = build_model(mc, g).eval()
+    # Non-trivial normalisation statistics, so that the graph's own normalisation is exercised.
+    for name, buf in m.named_buffers():
+        if name.endswith("mean"):
+            buf.fill_(0.1)
+        elif name.endswith("std"):
+            buf.fill_(0.7)
+    split = {"train": [1, 3, 4, 5, 7], "val": [2], "test": [6]}
+    ck = tmp_path / "best.pt"
+    torch.save({"config": {"model": mc}, "model": m.state_dict(), "split": split}, ck)
+    paths = export_trained(m, tmp_path, "m", g, {})
+    assert evaluate.main(["--checkpoint", str(ck), "--data", str(dataset), "--out", str(tmp_path / "ck.json")]) == 0
+    onnx_args = ["--onnx", str(paths[0])] + (["--onnx-head", str(paths[1])] if len(paths) == 2 else [])
+    assert evaluate.main(onnx_args + ["--data", str(dataset), "--out", str(tmp_path / "onnx.json")]) == 0
+    a = json.loads((tmp_path / "ck.json").read_text())
+    b = json.loads((tmp_path / "onnx.json").read_text())
+    assert b["split"] == split and b["onnx"] == str(paths[0])
+    for row in ("model", "shuffled_input", "prior"):
+        assert a["rows"][row]["frames"] == b["rows"][row]["frames"] == (6 if mc["kind"] == "temporal" else 8)
+        for k in ("iou_free", "iou_unfree", "miou", "mae_m"):
+            assert abs(a["rows"][row][k] - b["rows"][row][k]) < 1e-6, (row, k, a["rows"][row][k], b["rows"][row][k])
+
+
+def test_evaluate_refuses_an_encoder_without_its_head(dataset, tmp_path):
+    from radar_ogm_train import evaluate
+    from radar_ogm_train.export import export_trained
+    from radar_ogm_train.geometry import Geometry
+    from radar_ogm_train.models import build_model
+
+    g = Geometry.tiny(16, 8, 16)
+    m = build_model({"kind": "temporal", "encoder": "dse", "widths": [4, 8], "frames": 3}, g).eval()
+    enc, head = export_trained(m, tmp_path, "t", g, {})
+    for args in (["--onnx", str(enc)], ["--onnx", str(head)], ["--onnx", str(head), "--onnx-head", str(enc)]):
+        with pytest.raises(SystemExit) as e:
+            evaluate.main(args + ["--data", str(dataset)])
+        assert e.value.code == 2, args

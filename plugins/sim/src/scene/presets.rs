@@ -218,6 +218,10 @@ struct Spec {
     roadside_per_100m: [f64; 2],
     /// Sparse far structure (tree lines, hedges, farm buildings, rails that come and go).
     far_structure: bool,
+    /// Corner buildings along a junction's cross road follow the main road's segment layout on
+    /// their side (built or not, its setback) instead of standing on every corner at the
+    /// preset's own setback.
+    corners_follow_layout: bool,
 }
 
 fn spec(p: Preset) -> Spec {
@@ -252,6 +256,7 @@ fn spec(p: Preset) -> Spec {
         empty_side_prob: 0.2,
         roadside_per_100m: [2.0, 10.0],
         far_structure: false,
+        corners_follow_layout: false,
     };
     match p {
         Preset::OpenRoad => Spec {
@@ -347,25 +352,33 @@ fn spec(p: Preset) -> Spec {
             hw_range: [3.0, 7.0],
             ..base
         },
-        // A busy street of junctions: 1.4 cars ahead (at about the ego's speed, so they stay in
-        // view) and 2.4 oncoming per 100 m before the actor-density factor (urban canyon: 0.5
-        // and 1.5), and open sides (built with probability 0.58, set back 1–19 m): traffic
-        // rather than facades makes many first returns, which a per-column prior cannot know.
+        // A busy street of junctions: 2.8 cars ahead (at about the ego's speed, so they stay in
+        // view) and 4.8 oncoming per 100 m before the actor-density factor (urban canyon: 0.5
+        // and 1.5); detached buildings set back 6–26 m from the sidewalk with a gap after 55 %
+        // of them, on every segment side, also at the corners of the cross roads
+        // (`corners_follow_layout`); few parked cars (2 per 100 m). Traffic rather than facades
+        // makes many first returns, which a per-column prior cannot know.
+        //
+        // Issue 11, measured on 7 × 100 frames over seeds 0–7 (`radar-ogm baselines`, test scene
+        // 6; see the preset's history in `docs/presets/README.md`): with half the sides unbuilt
+        // per segment, 1.4 / 2.4 cars and every corner built at 3.5 m, one 100 m segment decided
+        // a scene and the no-radar prior beat `cfar-ism` on 6 of the 8 seeds.
         Preset::JunctionTraffic => Spec {
-            buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.25)),
-            parked_per_100m: 5.0,
+            buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.55)),
+            parked_per_100m: 2.0,
             pole_spacing: Some(25.0),
             peds_per_100m: 2.0,
             cyclists_per_100m: 1.0,
-            cars_ahead_per_100m: 1.4,
-            cars_oncoming_per_100m: 2.4,
+            cars_ahead_per_100m: 2.8,
+            cars_oncoming_per_100m: 4.8,
             ahead_speed: [0.9, 1.15],
             junction_spacing: Some(90.0),
             cross_traffic: 3,
             cruise: 8.0,
             hw_range: [3.0, 7.0],
-            setback_range: [1.0, 19.0],
-            empty_side_prob: 0.42,
+            setback_range: [6.0, 26.0],
+            empty_side_prob: 0.0,
+            corners_follow_layout: true,
             ..base
         },
         Preset::Mixed => Spec {
@@ -1073,8 +1086,15 @@ pub fn generate(preset: Preset, seed: u64, params: &SceneParams) -> Result<Scene
         if let (Some((setback, len_r, depth, h_r, _)), true) = (sp.buildings, od > 0.0) {
             for side in [1.0f64, -1.0] {
                 for half in [1.0f64, -1.0] {
-                    let mut d = edge + sp.sidewalk + setback + 1.0;
-                    while d < 60.0 {
+                    // `half` > 0: the cross road's part left of the main road (layout side 0).
+                    let seg = &layout[seg_of(sj)];
+                    let (corner_built, mut d) = if sp.corners_follow_layout {
+                        let sb = 0.3 * setback + seg.setback[side_ix(half)];
+                        (seg.built[side_ix(half)], edge_at(sj, half) + sp.sidewalk + sb + 1.0)
+                    } else {
+                        (true, edge + sp.sidewalk + setback + 1.0)
+                    };
+                    while corner_built && d < 60.0 {
                         let len = rng.gen_range(len_r[0]..len_r[1]).min(20.0);
                         let mid = 70.0 + half * (d + 0.5 * len);
                         let off = cross_half + sp.sidewalk + setback + 0.5 * depth;
