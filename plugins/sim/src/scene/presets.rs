@@ -10,7 +10,7 @@
 //! | 3 | `urban-canyon` | train | continuous facades, parked cars both sides, pedestrians, cross streets every ~130 m |
 //! | 4 | `campus-cyclists` | train | many cyclists and pedestrians, open lawns: sparse trees, fences far back that come and go, low buildings |
 //! | 5 | `parking-lot` | train | rows of parked cars, lamp posts, slow ego |
-//! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, corner buildings, dense traffic (cars ahead at about the ego's speed, many oncoming), half the sides unbuilt |
+//! | 6 | `junction-traffic` | test | junctions every ~90 m with cross traffic, dense traffic (cars ahead at about the ego's speed, many oncoming), detached buildings set back 6–26 m with frequent gaps, corners that follow the street's layout |
 //! | 7 | `mixed` | train | all of the above in turn |
 #![allow(
     clippy::indexing_slicing,
@@ -359,10 +359,11 @@ fn spec(p: Preset) -> Spec {
         // (`corners_follow_layout`); few parked cars (2 per 100 m). Traffic rather than facades
         // makes many first returns, which a per-column prior cannot know.
         //
-        // Issue 11, measured on 7 × 100 frames over seeds 0–7 (`radar-ogm baselines`, test scene
-        // 6; see the preset's history in `docs/presets/README.md`): with half the sides unbuilt
+        // Issue 11, measured on 7 × 100 frames over seeds 0–15 (`radar-ogm baselines`, test scene
+        // 6; the README's "Why the junction-traffic preset changed"): with half the sides unbuilt
         // per segment, 1.4 / 2.4 cars and every corner built at 3.5 m, one 100 m segment decided
-        // a scene and the no-radar prior beat `cfar-ism` on 6 of the 8 seeds.
+        // a scene, and the no-radar prior was no better than `cfar-ism` on both MAE and mIoU on 6
+        // of the 16 seeds; with this layout on 13.
         Preset::JunctionTraffic => Spec {
             buildings: Some((3.5, [14.0, 26.0], 12.0, [8.0, 16.0], 0.55)),
             parked_per_100m: 2.0,
