@@ -22,10 +22,12 @@
 //! Both tests run in the default suite: `cargo test --test labels_on_sim -- --nocapture`.
 //!
 //! Measured on the current default world (random start phase, 3× actors, road users yielding
-//! to the ego, junction stops; compact, seed 11, 50 frames, fresh): open-road 100.00 %,
-//! suburban-trees 99.78 %, urban-canyon 99.93 %, campus-cyclists 99.93 %, parking-lot 99.93 %,
-//! junction-traffic 99.70 % (96.93 % before road users yielded: a crossing car drove through the
-//! ego), mixed 99.56 %. The table and the analysis below are from the earlier world (fixed start
+//! to the ego, junction stops, rough ground, the junction-traffic layout of 2026-12-24; compact,
+//! seed 11, 50 frames, fresh; `RADAR_OGM_SIM_PRESET=junction-traffic RADAR_OGM_SIM_FRAMES=50
+//! cargo test --release --test labels_on_sim -- --nocapture`, 2026-12-24): open-road 100.00 %, suburban-trees 99.78 %,
+//! urban-canyon 99.89 %, campus-cyclists 99.89 %, parking-lot 99.63 %, junction-traffic 99.74 %
+//! (99.70 % with the earlier junction layout; 96.93 % before road users yielded: a crossing car
+//! drove through the ego), mixed 99.56 %. The table and the analysis below are from the earlier world (fixed start
 //! phase, 1× actors); sequential mode was not re-measured.
 //!
 //! Measured (compact, seed 11, 50 frames = whole scenes, 2700 valid columns per preset),
