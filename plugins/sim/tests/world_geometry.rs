@@ -364,3 +364,56 @@ fn nothing_static_stands_in_the_middle_of_the_road() {
     }
     assert!(checked > 100_000, "only {checked} outline points checked");
 }
+
+/// For each static building of one scene: how far its face nearest the main road's centreline
+/// (`roads[0]`, sampled every 0.25 m) stands from it, m — the distance from the box centre to its
+/// nearest centreline point less the box's half extent in that direction (its support), so that
+/// a straight block beside a bend is measured at its face, not at a corner the bend swings by.
+fn building_clearances(preset: Preset, seed: u64) -> Vec<f64> {
+    use radar_ogm_sim::scene::{Motion, ObjectClass, Shape};
+    let scene = generate(preset, seed, &params(400.0)).unwrap();
+    let centre = &scene.roads[0].centreline;
+    let samples: Vec<[f64; 2]> =
+        (0..=(centre.length() / 0.25) as usize).map(|i| centre.at(i as f64 * 0.25).position).collect();
+    let mut out = Vec::new();
+    for o in scene.objects.iter().filter(|o| o.class == ObjectClass::Building) {
+        let Motion::Static { position, yaw } = o.motion else { continue };
+        for part in &o.parts {
+            let Shape::Box { centre: c, half, yaw: part_yaw } = part.shape else { continue };
+            let (ys, yc) = yaw.sin_cos();
+            let mid = [position[0] + c[0] * yc - c[1] * ys, position[1] + c[0] * ys + c[1] * yc];
+            let (d, q) = samples
+                .iter()
+                .map(|q| ((mid[0] - q[0]).hypot(mid[1] - q[1]), *q))
+                .fold((f64::INFINITY, [0.0, 0.0]), |a, b| if b.0 < a.0 { b } else { a });
+            let u = [(q[0] - mid[0]) / d, (q[1] - mid[1]) / d];
+            let (s, k) = (yaw + part_yaw).sin_cos();
+            let support = (u[0] * k + u[1] * s).abs() * half[0] + (-u[0] * s + u[1] * k).abs() * half[1];
+            out.push(d - support);
+        }
+    }
+    out
+}
+
+/// Junction-traffic (issue 11, 2026-12-24) has detached buildings set back 6–26 m from the
+/// sidewalk on every side, and corner buildings at the cross roads that follow the street's
+/// setback, so no building stands near the street it lines: a street building's face is at
+/// least the narrowest kerb line (3.0 m half-width + 2.2 m parking lane) + 2.5 m sidewalk +
+/// 5.05 m (0.3 × 3.5 m + 6 m − the 2 m recess) = 12.75 m from the centreline, a corner building
+/// ≥ 15.75 m; 11 m leaves room for faces a bend turns slightly. Measured: 15.9–19.8 m on seeds
+/// 0–3; the earlier layout (setbacks from 1 m, every corner at 3.5 m) failed here with a face
+/// 7.17 m from the centreline on seed 0. The urban canyon, built close (8.5–10.1 m), is the control.
+#[test]
+fn junction_traffic_buildings_stand_back_from_the_street() {
+    for seed in 0..4 {
+        let near = building_clearances(Preset::JunctionTraffic, seed);
+        assert!(near.len() > 10, "seed {seed}: only {} buildings", near.len());
+        let min = near.iter().cloned().fold(f64::INFINITY, f64::min);
+        eprintln!("junction-traffic seed {seed}: {} buildings, nearest face {min:.2} m", near.len());
+        assert!(min > 11.0, "seed {seed}: a building face {min:.2} m from the centreline");
+        let canyon = building_clearances(Preset::UrbanCanyon, seed);
+        let cmin = canyon.iter().cloned().fold(f64::INFINITY, f64::min);
+        eprintln!("urban-canyon seed {seed}: nearest face {cmin:.2} m");
+        assert!(cmin < 11.0, "seed {seed}: the control's nearest building face is {cmin:.2} m away");
+    }
+}
