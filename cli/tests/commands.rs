@@ -383,7 +383,19 @@ fn baselines_report_every_scene() {
         p(&json),
     ]);
     let text = std::fs::read_to_string(&json).unwrap();
-    let _: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let report: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // `prior-self` (the scene's own per-column median) is the least-MAE constant profile, so it
+    // is no worse than the train-scene prior or the leave-one-out prior on any scene.
+    for scene in report.as_array().unwrap() {
+        let mae = |name: &str| {
+            scene["methods"].as_array().unwrap().iter().find(|m| m["method"] == name).unwrap()["mae_m"]
+                .as_f64()
+                .unwrap()
+        };
+        assert!(mae("prior-self") <= mae("prior") + 1e-9, "{scene}");
+        assert!(mae("prior-self") <= mae("prior-loso") + 1e-9, "{scene}");
+        assert!(mae("prior-self") <= mae("always-no-hit") + 1e-9, "{scene}");
+    }
     for n in 1..=SCENES {
         assert!(text.contains(&format!("scene_{n}")) || text.contains(&format!("\"scene\": {n}")), "scene {n}: {text}");
     }

@@ -6,6 +6,10 @@
 //! - **column prior** (no radar): per azimuth column the median label first return over all
 //!   frames of the training scenes (default 1, 3, 4, 5, 7; no-hit counts as R), predicted
 //!   constantly; `prior-loso` is the same fitted on the six other scenes (leave one scene out);
+//!   `prior-self` is the same fitted on the scored scene itself, an oracle: per column the
+//!   median is the constant with the least absolute error, so no radar-free constant profile
+//!   scores a lower MAE on that scene, and `prior-loso` − `prior-self` is what the scene's
+//!   difference from the other scenes costs the leave-one-out prior;
 //! - **3× median**: on the Doppler-max magnitude map, per column the first range bin whose value
 //!   exceeds 3× the median of its range row over the valid columns (none → no-hit);
 //! - **`cfar-ism`**: the CFAR plugin's estimator built by name from its registry with default
@@ -197,7 +201,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let loso: Vec<&FirstReturn> =
             scenes.iter().filter(|o| o.number != s.number).flat_map(|o| o.labels.iter()).collect();
         let prior_loso = fit_column_prior(&loso, &geometry)?;
-        let names = ["always-no-hit", "prior", "prior-loso", "3x-median", "cfar-ism"];
+        let own: Vec<&FirstReturn> = s.labels.iter().collect();
+        let prior_self = fit_column_prior(&own, &geometry)?;
+        let names = ["always-no-hit", "prior", "prior-loso", "prior-self", "3x-median", "cfar-ism"];
         let mut seqs: BTreeMap<&str, SequenceMetrics> = names.iter().map(|&n| (n, SequenceMetrics::new(n))).collect();
         // (early, late) error sums in bins per method, over frames × valid columns.
         let mut split: BTreeMap<&str, (usize, usize)> = names.iter().map(|&n| (n, (0, 0))).collect();
@@ -247,6 +253,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             push(&mut seqs, &mut split, "always-no-hit", &no_hit)?;
             push(&mut seqs, &mut split, "prior", &prior)?;
             push(&mut seqs, &mut split, "prior-loso", &prior_loso)?;
+            push(&mut seqs, &mut split, "prior-self", &prior_self)?;
             let cube = s.reader.cube(k).with_context(|| format!("scene {} frame {k}", s.number))?;
             push(&mut seqs, &mut split, "3x-median", &three_times_median(&cube, &evaluator, 3.0)?)?;
             if let Some(e) = cfar.as_mut() {
