@@ -143,11 +143,19 @@ def summarize(results: dict[str, dict], out: Path | None) -> None:
     if out is None:
         return
     (out / "summary.json").write_text(json.dumps(results, indent=1))
-    md = ["| seed | " + " | ".join(TARGETS) + " | all | what fails |", "|---|" + "---|" * (len(TARGETS) + 2)]
+    cols = TARGETS + (("profile-corr",) if corr_n else ())
+
+    def cell(r: dict, t: str) -> str:
+        if t not in r["pass"]:
+            return "–"  # not compared with a neighbouring seed
+        return "yes" if r["pass"][t] else "**no**"
+
+    md = ["| seed | " + " | ".join(cols) + " | all | what fails |", "|---|" + "---|" * (len(cols) + 2)]
     for s, r in results.items():
-        cells = " | ".join("yes" if r["pass"].get(t) else "**no**" for t in TARGETS)
+        cells = " | ".join(cell(r, t) for t in cols)
         md.append(f"| {s} | {cells} | {'yes' if r['all'] else '**no**'} | {'; '.join(r['fails'])} |")
-    md.append(f"| **{len(every)}/{n}** | " + " | ".join(f"{counts[t]}/{n}" for t in TARGETS) + " | | |")
+    totals = [f"{counts[t]}/{n}" for t in TARGETS] + ([f"{corr_ok}/{corr_n}"] if corr_n else [])
+    md.append(f"| **{len(every)}/{n}** | " + " | ".join(totals) + " | | |")
     (out / "summary.md").write_text("\n".join(md) + "\n")
 
 
