@@ -24,6 +24,13 @@ report is already there. Only the standard library is needed:
 
     python3 scripts/world_sweep.py --seeds 0-7 [--work out/world_sweep] [--frames 100]
     python3 scripts/world_sweep.py --summarize out/world_sweep/b*.json
+
+To try a change to some presets quickly, keep one sweep's datasets (`--keep-data`) and simulate
+only the changed scenes, linking the rest from it (a scene's world depends only on its preset
+and the seed, so the linked scenes are what a full run would write):
+
+    python3 scripts/world_sweep.py --seeds 0-7 --work out/base --keep-data
+    python3 scripts/world_sweep.py --seeds 0-7 --work out/variant --only 3,5 --base 'out/base/s{seed}'
 """
 from __future__ import annotations
 
@@ -169,7 +176,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--keep-data", action="store_true", help="keep every seed's dataset (about 2 GB each)")
     ap.add_argument("--reuse", action="store_true", help="skip seeds whose report b<seed>.json exists")
     ap.add_argument("--summarize", nargs="+", type=Path, metavar="REPORT", help="only check these reports")
+    ap.add_argument("--only", type=parse_seeds, metavar="SCENES", help="simulate only these scenes (e.g. 3,5); needs --base")
+    ap.add_argument("--base", metavar="PATTERN", help="where the other scenes are linked from, with {seed} (e.g. 'out/base/s{seed}')")
     a = ap.parse_args(argv)
+    if (a.only is None) != (a.base is None):
+        ap.error("--only and --base go together")
+    if a.only is not None and not all(1 <= k <= 7 for k in a.only):
+        ap.error(f"--only: scenes are 1..7, got {a.only}")
 
     if a.summarize:
         results = {}
@@ -198,6 +211,15 @@ def main(argv: list[str] | None = None) -> int:
                 shutil.rmtree(data)
             sim = [str(a.binary), "simulate", "--geometry", "compact", "--scenes", "7", "--frames", str(a.frames),
                    "--seed", str(seed), "--config", str(a.config), "--out", str(data)]
+            links = []
+            if a.only is not None:
+                sim += ["--only", ",".join(map(str, a.only))]
+                src = Path(a.base.format(seed=seed))
+                links = [(data / f"scene_{k}", src / f"scene_{k}") for k in range(1, 8) if k not in a.only]
+                missing = [str(t) for _, t in links if not t.is_dir()]
+                if missing:
+                    print(f"error: seed {seed}: --base lacks {', '.join(missing)}", file=sys.stderr)
+                    return 1
             base = [str(a.binary), "baselines", "--data", str(data), "--json", str(report_path)]
             if prev is not None and prev.exists():
                 base += ["--compare", str(prev)]
@@ -206,6 +228,9 @@ def main(argv: list[str] | None = None) -> int:
                 if r.returncode != 0:
                     print(f"error: seed {seed}: {' '.join(cmd[:2])} failed:\n{r.stderr[-2000:]}", file=sys.stderr)
                     return 1
+                if cmd is sim:
+                    for link, target in links:
+                        link.symlink_to(target.resolve(), target_is_directory=True)
             if prev is not None and prev.exists() and not a.keep_data:
                 shutil.rmtree(prev)
             prev = data

@@ -104,3 +104,81 @@ def test_summarize_mode_reads_reports_and_seed_lists_parse(tmp_path, capsys):
     (tmp_path / "bad.json").write_text("[{}]")
     assert ws.main(["--summarize", str(tmp_path / "bad.json")]) == 1
     assert ws.parse_seeds("0-3,7") == [0, 1, 2, 3, 7]
+
+
+FAKE_CLI = r'''
+import json, sys
+from pathlib import Path
+args = sys.argv[1:]
+def opt(name):
+    return args[args.index(name) + 1] if name in args else None
+if args[0] == "simulate":
+    out, seed = Path(opt("--out")), int(opt("--seed"))
+    only = [int(k) for k in opt("--only").split(",")] if opt("--only") else range(1, 8)
+    for k in only:
+        (out / f"scene_{k}").mkdir(parents=True)
+        (out / f"scene_{k}" / "seed").write_text(str(seed))
+elif args[0] == "baselines":
+    data = Path(opt("--data"))
+    seeds = {int((data / f"scene_{k}" / "seed").read_text()) for k in range(1, 8)}
+    assert len(seeds) == 1, seeds
+    seed = seeds.pop()
+    report = json.loads((data.parent / "template.json").read_text())
+    if seed == 1:  # seed 1: cfar-ism too good on the test scene
+        for e in report:
+            if e["scene"] == 6:
+                for m in e["methods"]:
+                    if m["method"] == "cfar-ism":
+                        m["mae_m"] = 11.0
+    for e in report:
+        e["profile_correlation"] = 0.3 if opt("--compare") else None
+    Path(opt("--json")).write_text(json.dumps(report))
+else:
+    sys.exit(2)
+'''
+
+
+def fake_cli(tmp_path):
+    import os
+    import sys
+
+    exe = tmp_path / "radar-ogm"
+    exe.write_text(f"#!{sys.executable}\n" + FAKE_CLI)
+    exe.chmod(0o755)
+    assert os.access(exe, os.X_OK)
+    return exe
+
+
+def test_sweep_simulates_scores_and_deletes_each_dataset_after_its_comparison(tmp_path, capsys):
+    exe, work = fake_cli(tmp_path), tmp_path / "work"
+    work.mkdir()
+    (work / "template.json").write_text(json.dumps(report()))
+    assert ws.main(["--seeds", "0-1", "--work", str(work), "--binary", str(exe)]) == 0
+    out = capsys.readouterr().out
+    assert "every target on 1: 0" in out and "profile-corr 1/1" in out
+    assert (work / "b0.json").is_file() and (work / "b1.json").is_file()
+    # Seed 0 was compared with nothing, seed 1 with seed 0; both datasets are gone.
+    assert json.loads((work / "b0.json").read_text())[0]["profile_correlation"] is None
+    assert json.loads((work / "b1.json").read_text())[0]["profile_correlation"] == 0.3
+    assert not (work / "s0").exists() and not (work / "s1").exists()
+    md = (work / "summary.md").read_text()
+    assert "| 1 | yes | yes | yes | **no** | yes | yes | **no** |" in md, md
+
+
+def test_sweep_of_a_variant_links_the_unchanged_scenes_from_a_base_sweep(tmp_path):
+    exe, base, var = fake_cli(tmp_path), tmp_path / "base", tmp_path / "var"
+    for d in (base, var):
+        d.mkdir()
+        (d / "template.json").write_text(json.dumps(report()))
+    assert ws.main(["--seeds", "0,1", "--work", str(base), "--binary", str(exe), "--keep-data"]) == 0
+    args = ["--seeds", "0,1", "--work", str(var), "--binary", str(exe), "--keep-data"]
+    assert ws.main(args + ["--only", "3,6", "--base", str(base / "s{seed}")]) == 0
+    for seed in (0, 1):
+        d = var / f"s{seed}"
+        for k in range(1, 8):
+            linked = (d / f"scene_{k}").is_symlink()
+            assert linked == (k not in (3, 6)), (seed, k)
+        assert (d / "scene_1").resolve() == (base / f"s{seed}" / "scene_1").resolve()
+    # A base without the scenes to link is refused before anything is simulated.
+    assert ws.main(["--seeds", "2", "--work", str(var), "--binary", str(exe), "--only", "6", "--base", str(base / "s{seed}")]) == 1
+    assert not (var / "s2" / "scene_6").exists()
