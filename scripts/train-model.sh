@@ -4,9 +4,9 @@
 #   ./scripts/train-model.sh first_return | first_return_doppler_max | polarnet | temporal
 #
 # 1. the Python environment (.venv, scripts/setup-python.sh) and the release CLI;
-# 2. the compact training dataset in data/sim if it is not there: 7 scenes × 500 frames, seed 0,
-#    LiDAR labels (`radar-ogm simulate --scenes 7 --frames 500 --seed 0`; ≈ 15 min and 9.7 GB on
-#    2 cores) — the data every shipped model was trained on;
+# 2. the compact training dataset in data/sim if it is not there (or holds another frame count):
+#    7 scenes × 500 frames, seed 0, LiDAR labels (`radar-ogm simulate --scenes 7 --frames 500
+#    --seed 0`; ≈ 15 min and 9.7 GB on 2 cores) — the data every shipped model was trained on;
 # 3. the training run of training/configs/<config>.json into runs/<name>/, exporting
 #    models/<name>.onnx (+ .card.json and parity fixtures) from the best validation checkpoint;
 # 4. the test-scene table with the two controls (no-radar prior, shuffled radar) into
@@ -27,8 +27,13 @@ case "$name" in
 esac
 ./scripts/setup-python.sh
 cargo build --release -p radar-ogm-cli
-if [ ! -f data/sim/scene_7/first_return.npy ]; then
-  target/release/radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim
+FRAMES=500
+dataset_command="radar-ogm simulate --geometry compact --scenes 7 --frames $FRAMES --seed 0 --config training/sim_data.json --out data/sim"
+# Rewritten (--force) unless every scene_N holds FRAMES frames of labels: absent, interrupted
+# or of another length (an experiment's data/sim) is never trained on silently.
+if ! .venv/bin/python -m radar_ogm_train.check_dataset data/sim --scenes 7 --frames "$FRAMES"; then
+  echo "writing data/sim: $dataset_command" >&2
+  target/release/$dataset_command --force
 fi
 extra=()
 previous=()
@@ -50,6 +55,6 @@ ckpt="runs/$name/best.pt"
 if [ "$name" = temporal ]; then cards=(models/temporal_encoder.card.json models/temporal_fusion_head.card.json); else cards=("models/$name.card.json"); fi
 for card in "${cards[@]}"; do
   .venv/bin/python -m radar_ogm_train.card "$card" "models/$name.eval.json" \
-    --dataset-command "radar-ogm simulate --geometry compact --scenes 7 --frames 500 --seed 0 --config training/sim_data.json --out data/sim" \
+    --dataset-command "$dataset_command" \
     --reproduce "scripts/train-model.sh $name" "${previous[@]}"
 done
