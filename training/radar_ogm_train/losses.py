@@ -201,12 +201,13 @@ def radar_aware_weights(t: torch.Tensor, mask: torch.Tensor, ra_max: torch.Tenso
     return w * valid.to(w.dtype)
 
 
-def first_return_loss(name: str, logits, t, mask, ra_max=None, w: float = 2.0):
-    """Dispatch by config name (one of LOSSES)."""
+def first_return_loss(name: str, logits, t, mask, ra_max=None, w: float = 2.0, lam=(0.5, 0.5)):
+    """Dispatch by config name (one of LOSSES). `lam`: (λ_Lovász, λ_CDF) of the combined and
+    radar-aware objectives (the thesis: 0.5, 0.5)."""
     if name == "combined":
-        return combined_loss(logits, t, mask, w)
+        return combined_loss(logits, t, mask, w, lam=lam)
     if name == "radar_aware":
-        return combined_loss(logits, t, mask, w, weights=radar_aware_weights(t, mask, ra_max))
+        return combined_loss(logits, t, mask, w, weights=radar_aware_weights(t, mask, ra_max), lam=lam)
     if name == "lovasz":
         return lovasz_loss(logits, t, mask)
     if name == "cdf":

@@ -43,6 +43,7 @@ DEFAULTS = {
     "model": {"kind": "first_return", "encoder": "dse", "widths": [8, 16, 32, 64, 128]},
     "loss": "combined",
     "cdf_width": 2.0,
+    "loss_lambda": [0.5, 0.5],  # (λ_Lovász, λ_CDF) of `combined` / `radar_aware` (eq. 3.44)
     "optimizer": None,  # default per model kind (see optimizer_config)
     "scheduler": {"factor": 0.5, "patience": 2, "min_lr": 1e-6},
     "batch_size": 4,
@@ -236,7 +237,8 @@ class Trainer:
             cube = batch["cube"]
             cube = cube[:, -1] if cube.dim() == 5 else cube
             ra_max = cube.amax(dim=1).to(self.device)
-        return L.first_return_loss(self.cfg["loss"], out, t, mask, ra_max, float(self.cfg["cdf_width"]))
+        return L.first_return_loss(self.cfg["loss"], out, t, mask, ra_max, float(self.cfg["cdf_width"]),
+                                   lam=tuple(float(x) for x in self.cfg["loss_lambda"]))
 
     def forward(self, batch, train: bool):
         net = self.ddp if (train and self.ddp is not None) else self.model

@@ -154,3 +154,20 @@ def test_radar_aware_weights_definition():
     assert w[5] == pytest.approx(0.125)  # no-hit (far), jump, next to the sector
     assert w[6] == 0.0
     assert w[7] == pytest.approx(0.5)  # next to the sector
+
+
+def test_loss_lambda_weighs_the_two_terms():
+    """`lam` = (λ_Lovász, λ_CDF): the combined loss is λ_L·L_Lovász/2 + λ_C·L_CDF/1, so
+    (1, 0) and (0, 1) recover the two terms alone and the thesis' default is their mean."""
+    r, a = 10, 6
+    gen = torch.Generator().manual_seed(3)
+    logits = torch.randn(2, a, r + 1, generator=gen, dtype=torch.float64)
+    t = torch.randint(0, r + 1, (2, a), generator=gen)
+    mask = torch.ones(r, a, dtype=torch.bool)
+    lov = float(L.lovasz_loss(logits, t, mask))
+    cdf = float(L.cdf_loss(logits, t, mask, 2.0))
+    assert float(L.first_return_loss("combined", logits, t, mask, w=2.0, lam=(1.0, 0.0))) == pytest.approx(lov / 2)
+    assert float(L.first_return_loss("combined", logits, t, mask, w=2.0, lam=(0.0, 1.0))) == pytest.approx(cdf)
+    assert float(L.first_return_loss("combined", logits, t, mask, w=2.0)) == pytest.approx(0.5 * lov / 2 + 0.5 * cdf)
+    assert float(L.first_return_loss("combined", logits, t, mask, w=2.0, lam=(0.25, 0.75))) == \
+        pytest.approx(0.25 * lov / 2 + 0.75 * cdf)
