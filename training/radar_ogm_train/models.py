@@ -16,6 +16,13 @@ reduced over range (mean and max over the R physical rows of each channel), then
 MLP (2C → C → 1). Output (N, A, R+1), last entry no-hit. That is `head: "softmax"` (the
 default). `head: "hazard"` reads the same per-cell logit as the hazard of a discrete-time
 survival model and outputs log-probabilities (`FirstReturnHead`); both keep the ONNX contract.
+
+`mirror_average: true` (first-return models): in eval mode, and so in the exported graph, the
+model also runs on the azimuth-mirrored cube (θ → −θ on the geometry's grid,
+`Geometry.mirror_columns`, exactly the training augmentation `mirror_frame`) and outputs
+log((p(x) + M·p(M·x)) / 2), the log of the mean of the two first-return distributions, column by
+column; a column without a mirror partner keeps log p(x). In training mode it is the plain
+model (the loss sees its logits). Twice the inference cost; a deviation from the thesis.
 """
 
 from __future__ import annotations
@@ -400,15 +407,35 @@ class FirstReturnModel(nn.Module):
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
                  cat_channels: int | None = None, descriptor_k: int = 4, head: str = "softmax",
-                 maxskip_norm: str = "cube"):
+                 maxskip_norm: str = "cube", mirror_average: bool = False):
         super().__init__()
         self.geometry = geometry
         self.variant = encoder
         self.front = RadarFrontEnd(geometry, encoder, enc_channels, descriptor_k, maxskip_norm)
         self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
+        self.mirror_average = bool(mirror_average)
+        partner = torch.as_tensor(geometry.mirror_columns(), dtype=torch.long)
+        ok = partner >= 0
+        if self.mirror_average and float(ok.float().mean()) < 0.5:
+            raise ValueError(f"mirror_average: geometry `{geometry.name}` has mirror partners for only "
+                             f"{int(ok.sum())} of {partner.numel()} azimuth columns (needs at least half)")
+        # Column i of the mirrored cube is column src[i] of the cube (zero where none); the
+        # mapping is an involution, so the same index maps the mirrored output back.
+        self.register_buffer("mirror_src", torch.where(ok, partner, torch.zeros_like(partner)), persistent=False)
+        self.register_buffer("mirror_ok", ok, persistent=False)
 
     def forward(self, radar_cube):
-        return self.backbone(self.front(radar_cube))
+        logits = self.backbone(self.front(radar_cube))
+        if not self.mirror_average or self.training:
+            return logits
+        keep = self.mirror_ok.to(radar_cube.dtype)
+        mirrored = radar_cube.index_select(-1, self.mirror_src) * keep
+        back = self.backbone(self.front(mirrored)).index_select(1, self.mirror_src)
+        lp = torch.log_softmax(logits, dim=-1)
+        lm = torch.log_softmax(back, dim=-1)
+        top = torch.maximum(lp, lm)
+        avg = top + torch.log(torch.exp(lp - top) + torch.exp(lm - top)) - math.log(2.0)
+        return torch.where(self.mirror_ok.view(1, -1, 1), avg, lp)
 
 
 class TemporalFusion(nn.Module):
@@ -592,13 +619,14 @@ class PolarNetModel(nn.Module):
 def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
     """A model from a config's `model` section: {"kind": "first_return" | "temporal" |
     "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null,
-    "head": "softmax" | "hazard", "maxskip_norm": "cube" | "own"}."""
+    "head": "softmax" | "hazard", "maxskip_norm": "cube" | "own", "mirror_average": false}
+    (`mirror_average`: first-return models only)."""
     kind = cfg.get("kind", "first_return")
     widths = tuple(cfg.get("widths", (8, 16, 32, 64, 128)))
     if kind == "first_return":
         return FirstReturnModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
                                 cfg.get("cat_channels"), cfg.get("descriptor_k", 4), cfg.get("head", "softmax"),
-                                cfg.get("maxskip_norm", "cube"))
+                                cfg.get("maxskip_norm", "cube"), bool(cfg.get("mirror_average", False)))
     if kind == "temporal":
         return TemporalModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
                              cfg.get("cat_channels"), cfg.get("frames", 3), cfg.get("head", "softmax"),

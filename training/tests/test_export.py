@@ -94,3 +94,17 @@ def test_hazard_export_is_finite_for_strong_returns(tmp_path, tiny2):
     got = onnxruntime_output(p, x)
     assert np.isfinite(got).all() and np.isfinite(ref).all()
     assert np.max(np.abs(got - ref) / np.maximum(1.0, np.abs(ref))) <= 1e-4
+
+
+def test_mirror_average_export_round_trip(tmp_path, tiny):
+    torch.manual_seed(1)
+    model = FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8, 8), maxskip_norm="own", mirror_average=True)
+    model = randomise_bn(model).eval()
+    (p,) = export_trained(model, tmp_path, "mirror", tiny, {"seed": 0, "command": "test"})
+    assert check_parity(p, atol=1e-4) <= 1e-4
+    x = np.load(str(p.with_suffix("")) + ".parity_input.npy")
+    x3 = np.concatenate([x, x * 0.5, x * 4.0])
+    with torch.no_grad():
+        ref = model(torch.from_numpy(x3)).numpy()
+    got = onnxruntime_output(p, x3)
+    assert np.isfinite(got).all() and np.max(np.abs(got - ref)) <= 1e-4

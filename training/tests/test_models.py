@@ -231,3 +231,46 @@ def test_hazard_head_is_finite_for_extreme_logits():
     assert torch.isfinite(out).all()
     p = torch.softmax(out, -1)[0, 0]
     assert torch.allclose(p, torch.tensor([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+
+
+def test_mirror_average_is_the_mean_of_the_two_distributions(tiny):
+    """Eval mode: log of the mean of p(x) and the mirrored-back p(M·x), with M the training
+    augmentation `mirror_frame`; the column without a partner keeps log p(x); training mode is
+    the plain model."""
+    import numpy as np
+
+    from radar_ogm_train.data import mirror_frame
+
+    torch.manual_seed(3)
+    plain = FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8, 8))
+    avg = FirstReturnModel(tiny, "dse_maxskip", widths=(4, 8, 8), mirror_average=True)
+    avg.load_state_dict(plain.state_dict())
+    plain.eval(), avg.eval()
+    x = torch.rand(2, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins) * 3
+    partner = tiny.mirror_columns()
+    assert (partner < 0).sum() == 1
+    mx = np.stack([mirror_frame(c, np.zeros(tiny.azimuth_bins), np.ones((tiny.range_bins, tiny.azimuth_bins)),
+                                partner)[0] for c in x.numpy()])
+    with torch.no_grad():
+        p = torch.softmax(plain(x), -1).numpy()
+        pm = torch.softmax(plain(torch.from_numpy(mx)), -1).numpy()
+        got = avg(x).numpy()
+    for j in range(tiny.azimuth_bins):
+        if partner[j] < 0:
+            want = np.log(p[:, j])
+        else:  # column partner[j] of the mirrored frame looks at column j of the original
+            want = np.log(0.5 * (p[:, j] + pm[:, partner[j]]))
+        assert np.allclose(got[:, j], want, atol=1e-5), j
+    assert np.allclose(np.exp(got).sum(-1), 1.0, atol=1e-5)
+    avg.train(), plain.train()
+    with torch.no_grad():
+        assert torch.equal(avg(x), plain(x))
+
+
+def test_mirror_average_needs_mirror_partners():
+    from radar_ogm_train.geometry import Geometry
+
+    g = Geometry.tiny(12, 8, 10, name="lopsided")
+    g.azimuth_offset_bins = g.azimuth_fft_size  # no column has a partner
+    with pytest.raises(ValueError, match="mirror partners"):
+        FirstReturnModel(g, "doppler_max", widths=(4, 8), mirror_average=True)
