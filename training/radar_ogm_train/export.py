@@ -181,7 +181,7 @@ def export_trained(model: nn.Module, out_dir: str | Path, name: str, geometry: G
         p = out_dir / f"{name}_encoder.onnx"
         export_onnx(enc, "temporal_encoder", x, p, geometry, model.variant, training, card, geometry_json)
         paths.append(p)
-        c = model.front.out_channels
+        c = model.front.out_channels * (2 if model.mirror_average else 1)
         f = parity_input("temporal_fusion_head", geometry, channels=c, frames=model.frames)
         p = out_dir / f"{name}_fusion_head.onnx"
         export_onnx(model.fusion_head_graph().eval(), "temporal_fusion_head", f, p, geometry, model.variant, training,

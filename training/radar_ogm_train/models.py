@@ -22,7 +22,10 @@ model also runs on the azimuth-mirrored cube (θ → −θ on the geometry's gri
 `Geometry.mirror_columns`, exactly the training augmentation `mirror_frame`) and outputs
 log((p(x) + M·p(M·x)) / 2), the log of the mean of the two first-return distributions, column by
 column; a column without a mirror partner keeps log p(x). In training mode it is the plain
-model (the loss sees its logits). Twice the inference cost; a deviation from the thesis.
+model (the loss sees its logits). Twice the inference cost; a deviation from the thesis. A
+temporal model does the same with its three frames mirrored together; its exported encoder
+then gives 2C feature channels (the cube's C, then the mirrored cube's C) and its fusion head
+runs fusion and backbone on each half.
 """
 
 from __future__ import annotations
@@ -400,6 +403,34 @@ class FirstReturnBackbone(nn.Module):
         return self.head(self.pad.crop(self.unet(self.pad(f))))
 
 
+class MirrorAverage(nn.Module):
+    """The azimuth mirror of `mirror_average` (module docstring): `cube(x)` mirrors the last
+    axis of a cube or feature map (column i ← column partner[i], zero where none), and
+    `combine(logits, mirrored_logits)` maps the mirrored model's (N, A, R+1) output back and
+    returns log of the mean of the two distributions (log p(x) where a column has no partner)."""
+
+    def __init__(self, geometry: Geometry):
+        super().__init__()
+        partner = torch.as_tensor(geometry.mirror_columns(), dtype=torch.long)
+        ok = partner >= 0
+        if float(ok.float().mean()) < 0.5:
+            raise ValueError(f"mirror_average: geometry `{geometry.name}` has mirror partners for only "
+                             f"{int(ok.sum())} of {partner.numel()} azimuth columns (needs at least half)")
+        # The mapping is an involution, so the same index maps the mirrored output back.
+        self.register_buffer("src", torch.where(ok, partner, torch.zeros_like(partner)), persistent=False)
+        self.register_buffer("ok", ok, persistent=False)
+
+    def cube(self, x: torch.Tensor) -> torch.Tensor:
+        return x.index_select(-1, self.src) * self.ok.to(x.dtype)
+
+    def combine(self, logits: torch.Tensor, mirrored_logits: torch.Tensor) -> torch.Tensor:
+        lp = torch.log_softmax(logits, dim=-1)
+        lm = torch.log_softmax(mirrored_logits.index_select(1, self.src), dim=-1)
+        top = torch.maximum(lp, lm)
+        avg = top + torch.log(torch.exp(lp - top) + torch.exp(lm - top)) - math.log(2.0)
+        return torch.where(self.ok.view(1, -1, 1), avg, lp)
+
+
 class FirstReturnModel(nn.Module):
     """Single-frame model: `radar_cube` (N, D, R, A) raw → `first_return_logits` (N, A, R+1)."""
 
@@ -413,29 +444,17 @@ class FirstReturnModel(nn.Module):
         self.variant = encoder
         self.front = RadarFrontEnd(geometry, encoder, enc_channels, descriptor_k, maxskip_norm)
         self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
-        self.mirror_average = bool(mirror_average)
-        partner = torch.as_tensor(geometry.mirror_columns(), dtype=torch.long)
-        ok = partner >= 0
-        if self.mirror_average and float(ok.float().mean()) < 0.5:
-            raise ValueError(f"mirror_average: geometry `{geometry.name}` has mirror partners for only "
-                             f"{int(ok.sum())} of {partner.numel()} azimuth columns (needs at least half)")
-        # Column i of the mirrored cube is column src[i] of the cube (zero where none); the
-        # mapping is an involution, so the same index maps the mirrored output back.
-        self.register_buffer("mirror_src", torch.where(ok, partner, torch.zeros_like(partner)), persistent=False)
-        self.register_buffer("mirror_ok", ok, persistent=False)
+        self.mirror = MirrorAverage(geometry) if mirror_average else None
+
+    @property
+    def mirror_average(self) -> bool:
+        return self.mirror is not None
 
     def forward(self, radar_cube):
         logits = self.backbone(self.front(radar_cube))
-        if not self.mirror_average or self.training:
+        if self.mirror is None or self.training:
             return logits
-        keep = self.mirror_ok.to(radar_cube.dtype)
-        mirrored = radar_cube.index_select(-1, self.mirror_src) * keep
-        back = self.backbone(self.front(mirrored)).index_select(1, self.mirror_src)
-        lp = torch.log_softmax(logits, dim=-1)
-        lm = torch.log_softmax(back, dim=-1)
-        top = torch.maximum(lp, lm)
-        avg = top + torch.log(torch.exp(lp - top) + torch.exp(lm - top)) - math.log(2.0)
-        return torch.where(self.mirror_ok.view(1, -1, 1), avg, lp)
+        return self.mirror.combine(logits, self.backbone(self.front(self.mirror.cube(radar_cube))))
 
 
 class TemporalFusion(nn.Module):
@@ -471,12 +490,17 @@ class TemporalEncoder(nn.Module):
 
     kind = "temporal_encoder"
 
-    def __init__(self, front: RadarFrontEnd):
+    def __init__(self, front: RadarFrontEnd, mirror: "MirrorAverage | None" = None):
         super().__init__()
         self.front = front
+        self.mirror = mirror
 
     def forward(self, radar_cube):
-        return self.front(radar_cube)
+        f = self.front(radar_cube)
+        if self.mirror is None:
+            return f
+        # mirror_average: the features of the cube and of its mirror, 2C channels
+        return torch.cat([f, self.front(self.mirror.cube(radar_cube))], dim=1)
 
 
 class TemporalFusionHead(nn.Module):
@@ -484,13 +508,18 @@ class TemporalFusionHead(nn.Module):
 
     kind = "temporal_fusion_head"
 
-    def __init__(self, fusion: TemporalFusion, backbone: FirstReturnBackbone):
+    def __init__(self, fusion: TemporalFusion, backbone: FirstReturnBackbone, mirror: "MirrorAverage | None" = None):
         super().__init__()
         self.fusion = fusion
         self.backbone = backbone
+        self.mirror = mirror
 
     def forward(self, features):
-        return self.backbone(self.fusion(features))
+        if self.mirror is None:
+            return self.backbone(self.fusion(features))
+        c = features.shape[2] // 2  # mirror_average: (N, K, 2C, R, A), the encoder's two halves
+        return self.mirror.combine(self.backbone(self.fusion(features[:, :, :c])),
+                                   self.backbone(self.fusion(features[:, :, c:])))
 
 
 class TemporalModel(nn.Module):
@@ -500,7 +529,8 @@ class TemporalModel(nn.Module):
     kind = "temporal"
 
     def __init__(self, geometry: Geometry, encoder: str = "dse", widths=(8, 16, 32, 64, 128), enc_channels: int = 16,
-                 cat_channels: int | None = None, frames: int = 3, head: str = "softmax", maxskip_norm: str = "cube"):
+                 cat_channels: int | None = None, frames: int = 3, head: str = "softmax", maxskip_norm: str = "cube",
+                 mirror_average: bool = False):
         super().__init__()
         self.geometry = geometry
         self.variant = encoder
@@ -508,15 +538,22 @@ class TemporalModel(nn.Module):
         self.front = RadarFrontEnd(geometry, encoder, enc_channels, maxskip_norm=maxskip_norm)
         self.fusion = TemporalFusion(self.front.out_channels, frames)
         self.backbone = FirstReturnBackbone(geometry, self.front.out_channels, widths, cat_channels, head)
+        self.mirror = MirrorAverage(geometry) if mirror_average else None
+
+    @property
+    def mirror_average(self) -> bool:
+        return self.mirror is not None
 
     @classmethod
     def from_single_frame(cls, single: FirstReturnModel, frames: int = 3) -> "TemporalModel":
+        """Shares the single-frame model's encoder, backbone and `mirror_average` setting."""
         m = cls.__new__(cls)
         nn.Module.__init__(m)
         m.geometry, m.variant, m.frames = single.geometry, single.variant, frames
         m.front = single.front
         m.fusion = TemporalFusion(single.front.out_channels, frames)
         m.backbone = single.backbone
+        m.mirror = single.mirror
         return m
 
     def freeze_single_frame(self) -> None:
@@ -533,17 +570,22 @@ class TemporalModel(nn.Module):
             self.backbone.eval()
         return self
 
-    def forward(self, cubes):  # (N, K, D, R, A)
+    def _fused_logits(self, cubes):
         n, k = cubes.shape[:2]
         f = self.front(cubes.reshape(n * k, *cubes.shape[2:]))
-        f = f.reshape(n, k, *f.shape[1:])
-        return self.backbone(self.fusion(f))
+        return self.backbone(self.fusion(f.reshape(n, k, *f.shape[1:])))
+
+    def forward(self, cubes):  # (N, K, D, R, A)
+        logits = self._fused_logits(cubes)
+        if self.mirror is None or self.training:
+            return logits
+        return self.mirror.combine(logits, self._fused_logits(self.mirror.cube(cubes)))
 
     def encoder_graph(self) -> TemporalEncoder:
-        return TemporalEncoder(self.front)
+        return TemporalEncoder(self.front, self.mirror)
 
     def fusion_head_graph(self) -> TemporalFusionHead:
-        return TemporalFusionHead(self.fusion, self.backbone)
+        return TemporalFusionHead(self.fusion, self.backbone, self.mirror)
 
 
 # ------------------------------------------------------------------------------------------
@@ -620,7 +662,7 @@ def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
     """A model from a config's `model` section: {"kind": "first_return" | "temporal" |
     "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null,
     "head": "softmax" | "hazard", "maxskip_norm": "cube" | "own", "mirror_average": false}
-    (`mirror_average`: first-return models only)."""
+    (`mirror_average`: first-return and temporal models)."""
     kind = cfg.get("kind", "first_return")
     widths = tuple(cfg.get("widths", (8, 16, 32, 64, 128)))
     if kind == "first_return":
@@ -630,7 +672,7 @@ def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
     if kind == "temporal":
         return TemporalModel(geometry, cfg.get("encoder", "dse"), widths, cfg.get("enc_channels", 16),
                              cfg.get("cat_channels"), cfg.get("frames", 3), cfg.get("head", "softmax"),
-                             cfg.get("maxskip_norm", "cube"))
+                             cfg.get("maxskip_norm", "cube"), bool(cfg.get("mirror_average", False)))
     if kind == "polarnet":
         return PolarNetModel(geometry, tuple(cfg.get("widths", (16, 32, 64, 128))))
     raise ValueError(f"unknown model kind `{kind}` (first_return, temporal, polarnet)")

@@ -177,7 +177,7 @@ class Trainer:
             # The temporal config restates the single-frame architecture (evaluation and export
             # rebuild the model from it), so it must be the one of the checkpoint.
             defaults = {"encoder": "dse", "widths": [8, 16, 32, 64, 128], "enc_channels": 16, "cat_channels": None,
-                        "head": "softmax", "maxskip_norm": "cube"}
+                        "head": "softmax", "maxskip_norm": "cube", "mirror_average": False}
             for key, default in defaults.items():
                 want = ck["config"]["model"].get(key, default)
                 have = cfg["model"].get(key, default)

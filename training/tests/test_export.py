@@ -108,3 +108,16 @@ def test_mirror_average_export_round_trip(tmp_path, tiny):
         ref = model(torch.from_numpy(x3)).numpy()
     got = onnxruntime_output(p, x3)
     assert np.isfinite(got).all() and np.max(np.abs(got - ref)) <= 1e-4
+
+
+def test_temporal_mirror_average_export_round_trip(tmp_path, tiny):
+    torch.manual_seed(2)
+    model = randomise_bn(TemporalModel(tiny, "dse_maxskip", widths=(4, 8), mirror_average=True)).eval()
+    enc, head = export_trained(model, tmp_path, "tm", tiny, {"seed": 0, "command": "test"})
+    for p in (enc, head):
+        assert check_parity(p, atol=1e-4) <= 1e-4
+    x = np.load(str(enc.with_suffix("")) + ".parity_input.npy")
+    feats = onnxruntime_output(enc, x)
+    assert feats.shape[1] == 2 * model.front.out_channels
+    fh = np.load(str(head.with_suffix("")) + ".parity_input.npy")
+    assert fh.shape[2] == feats.shape[1]

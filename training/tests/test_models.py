@@ -274,3 +274,28 @@ def test_mirror_average_needs_mirror_partners():
     g.azimuth_offset_bins = g.azimuth_fft_size  # no column has a partner
     with pytest.raises(ValueError, match="mirror partners"):
         FirstReturnModel(g, "doppler_max", widths=(4, 8), mirror_average=True)
+
+
+def test_temporal_mirror_average_split_graphs_equal_the_whole_model(tiny):
+    """With `mirror_average` the encoder gives 2C channels (cube, mirrored cube) and the fusion
+    head on three cached frames equals the whole model, which equals the mean of the plain
+    model's distribution and that of the three mirrored frames mapped back."""
+    import numpy as np
+
+    torch.manual_seed(4)
+    t = TemporalModel(tiny, "dse_maxskip", widths=(4, 8), mirror_average=True).eval()
+    plain = TemporalModel(tiny, "dse_maxskip", widths=(4, 8)).eval()
+    plain.load_state_dict(t.state_dict())
+    x = torch.rand(2, 3, tiny.doppler_bins, tiny.range_bins, tiny.azimuth_bins)
+    with torch.no_grad():
+        feats = torch.stack([t.encoder_graph()(x[:, i]) for i in range(3)], 1)
+        assert feats.shape[2] == 2 * t.front.out_channels
+        whole = t(x)
+        assert torch.allclose(t.fusion_head_graph()(feats), whole, atol=1e-5)
+        partner = tiny.mirror_columns()
+        src = np.where(partner >= 0, partner, 0)
+        mx = x[..., src] * torch.as_tensor(partner >= 0, dtype=x.dtype)
+        p, pm = torch.softmax(plain(x), -1), torch.softmax(plain(mx), -1)
+    for j in range(tiny.azimuth_bins):
+        want = p[:, j] if partner[j] < 0 else 0.5 * (p[:, j] + pm[:, partner[j]])
+        assert torch.allclose(whole[:, j], torch.log(want), atol=1e-5), j
