@@ -204,6 +204,32 @@ def mirror_frame(cube: np.ndarray, first_return: np.ndarray, mask: np.ndarray, p
     return c, fr, m
 
 
+def shift_frame(cube: np.ndarray, first_return: np.ndarray, mask: np.ndarray, k: int):
+    """Shift one frame by `k` azimuth columns (content of column i moves to column i + k).
+
+    The columns are uniform in sin θ, where the array's beam pattern is shift-invariant, so the
+    shifted magnitude cube is that of the scene moved by k·Δ(sin θ), with the same range
+    profile and azimuth spread. Cube, first return and mask move together; the |k| columns
+    shifted in from outside the grid get a zero cube and are masked out, so every label that
+    stays valid is exact. `cube` is (..., A) in the last axis; `first_return` (A,); `mask` (R, A).
+    """
+    a = first_return.shape[-1]
+    k = int(k)
+    if k == 0:
+        return cube, first_return, mask
+    if abs(k) >= a:
+        raise DatasetError(f"azimuth shift {k} is not smaller than the {a} columns")
+    src = np.arange(a) - k
+    ok = (src >= 0) & (src < a)
+    src = np.where(ok, src, 0)
+    c = cube[..., src].copy()
+    c[..., ~ok] = 0.0
+    fr = first_return[src].copy()
+    m = mask[:, src].copy()
+    m[:, ~ok] = False
+    return c, fr, m
+
+
 def doppler_flip_index(doppler_bins: int) -> np.ndarray:
     """Bin of velocity −v for each bin of velocity v on the fftshifted Doppler grid
     (v_i = (i − D//2)·Δv, `Geometry.doppler_velocities`): i → (2·(D//2) − i) mod D. For even D
@@ -238,6 +264,11 @@ class FrameDataset(Dataset):
       whole number of bins in [0, D), the same for every cell (and every history frame) of the
       sample: an unknown constant radial-velocity offset, wrapped like the ambiguity itself.
     Both act on the Doppler axis (−3) of (D, R, A) and (K, D, R, A) cubes alike.
+
+    `azimuth_shift` S (training only; default 0): a shift of the whole sample (every history
+    frame alike) by a uniform whole number of columns in [−S, S] (`shift_frame`), applied after
+    the mirror, so that a model cannot tie what it expects in a column to that column's
+    place in the field of view of the five training drives.
     """
 
     def __init__(
@@ -250,6 +281,7 @@ class FrameDataset(Dataset):
         seed: int = 0,
         doppler_flip_p: float = 0.0,
         doppler_roll: bool = False,
+        azimuth_shift: int = 0,
     ):
         self.scenes = {s.number if s.number is not None else i: s for i, s in enumerate(scenes)}
         if not self.scenes:
@@ -273,6 +305,10 @@ class FrameDataset(Dataset):
         self.doppler_flip_p = float(doppler_flip_p)
         self.doppler_roll = bool(doppler_roll)
         self.flip_index = doppler_flip_index(self.geometry.doppler_bins)
+        if int(azimuth_shift) != azimuth_shift or not 0 <= int(azimuth_shift) < self.geometry.azimuth_bins // 2:
+            raise DatasetError(
+                f"azimuth_shift must be a whole number in [0, {self.geometry.azimuth_bins // 2}), got {azimuth_shift}")
+        self.azimuth_shift = int(azimuth_shift)
         self.rng = np.random.default_rng(seed)
         self.samples: list[Sample] = []
         for n, s in self.scenes.items():
@@ -299,6 +335,9 @@ class FrameDataset(Dataset):
         mask = s.mask
         if self.mirror_p > 0 and self.rng.random() < self.mirror_p:
             cube, fr, mask = mirror_frame(cube, fr, mask, self.partner)
+        if self.azimuth_shift > 0:
+            k = int(self.rng.integers(-self.azimuth_shift, self.azimuth_shift + 1))
+            cube, fr, mask = shift_frame(cube, fr, mask, k)
         if self.doppler_flip_p > 0 and self.rng.random() < self.doppler_flip_p:
             cube = np.take(cube, self.flip_index, axis=-3)
         if self.doppler_roll:

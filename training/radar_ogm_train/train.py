@@ -55,6 +55,7 @@ DEFAULTS = {
     "mirror_p": 0.5,
     "doppler_flip_p": 0.0,
     "doppler_roll": False,
+    "azimuth_shift": 0,
     "frame_stride": 1,
     "val_stride": 1,
     "max_frames_per_scene": None,
@@ -133,7 +134,8 @@ class Trainer:
             max_frames_per_scene=cfg["max_frames_per_scene"], seed=int(cfg["seed"]) + self.rank,
             mirror_p=float(cfg["mirror_p"]) if train else 0.0,
             doppler_flip_p=float(cfg["doppler_flip_p"]) if train else 0.0,
-            doppler_roll=bool(cfg["doppler_roll"]) if train else False)
+            doppler_roll=bool(cfg["doppler_roll"]) if train else False,
+            azimuth_shift=int(cfg["azimuth_shift"]) if train else 0)
         self.train_set = mk(split["train"], int(cfg["frame_stride"]), train=True)
         self.val_set = mk(split["val"], int(cfg["val_stride"]))
         self.test_set = mk([n for n in split.get("test", []) if n in found], 1) if split.get("test") and all(

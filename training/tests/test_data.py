@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from radar_ogm_train.data import (DatasetError, FrameDataset, Scene, doppler_flip_index, find_scenes, loso_splits,
-                                  mirror_frame, protocol_split, write_synthetic_scene)
+                                  mirror_frame, protocol_split, shift_frame, write_synthetic_scene)
 from radar_ogm_train.geometry import Geometry
 
 
@@ -112,6 +112,47 @@ def test_doppler_augmentations_move_only_the_doppler_axis(tmp_path, tiny):
     assert k0 and k1 and set(k0) & set(k1)
     with pytest.raises(DatasetError, match="doppler_flip_p"):
         FrameDataset([Scene(p)], doppler_flip_p=1.5)
+
+
+@pytest.mark.parametrize("k", [-3, -1, 1, 2])
+def test_azimuth_shift_moves_cube_label_and_mask_together(tiny, k):
+    rng = np.random.default_rng(1)
+    a = tiny.azimuth_bins
+    cube = rng.random((2, tiny.doppler_bins, tiny.range_bins, a)).astype(np.float32)
+    fr = rng.integers(0, tiny.range_bins + 1, a)
+    mask = tiny.valid_mask()
+    c, f, m = shift_frame(cube, fr, mask, k)
+    for i in range(a):
+        j = i - k
+        if 0 <= j < a:
+            assert np.array_equal(c[..., i], cube[..., j]) and f[i] == fr[j]
+            assert np.array_equal(m[:, i], mask[:, j])
+        else:  # shifted in from outside the grid: no radar, no supervision
+            assert not c[..., i].any() and not m[:, i].any()
+    assert (~m.any(0)).sum() >= abs(k)
+    c0, f0, m0 = shift_frame(cube, fr, mask, 0)
+    assert c0 is cube and f0 is fr and m0 is mask
+    with pytest.raises(DatasetError, match="azimuth shift"):
+        shift_frame(cube, fr, mask, a)
+
+
+def test_azimuth_shift_augmentation_draws_per_sample(tmp_path, tiny):
+    p = write_synthetic_scene(tmp_path / "scene_1", tiny, 8, seed=2)
+    plain = FrameDataset([Scene(p)], mirror_p=0.0)
+    shifted = FrameDataset([Scene(p)], mirror_p=0.0, azimuth_shift=2, seed=4)
+    seen = set()
+    for i in range(len(plain)):
+        a, b = plain[i], shifted[i]
+        ks = [k for k in range(-2, 3) if np.array_equal(
+            shift_frame(a["cube"].numpy(), a["first_return"].numpy(), a["mask"].numpy(), k)[1],
+            b["first_return"].numpy()) and np.array_equal(
+            shift_frame(a["cube"].numpy(), a["first_return"].numpy(), a["mask"].numpy(), k)[0], b["cube"].numpy())]
+        assert ks, f"sample {i} is not a shift of the plain one by -2..2 columns"
+        seen.add(ks[0])
+    assert len(seen) > 1
+    for bad in (-1, 1.5, tiny.azimuth_bins):
+        with pytest.raises(DatasetError, match="azimuth_shift"):
+            FrameDataset([Scene(p)], azimuth_shift=bad)
 
 
 def test_radelft_and_compact_style_geometries_mirror():
