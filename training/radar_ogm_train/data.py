@@ -194,8 +194,14 @@ def mirror_frame(cube: np.ndarray, first_return: np.ndarray, mask: np.ndarray, p
     valid is exact. The mask is mirrored too (the excluded sector moves to the other side).
     `cube` is (..., A) in the last axis; `first_return` (A,); `mask` (R, A).
     """
-    ok = partner >= 0
-    src = np.where(ok, partner, 0)
+    return _take_columns(cube, first_return, mask, partner)
+
+
+def _take_columns(cube: np.ndarray, first_return: np.ndarray, mask: np.ndarray, src: np.ndarray):
+    """Column i of the outputs is column `src[i]` of the inputs; where `src[i] < 0` (no source
+    column) the cube is zero and the mask False, so that column is not supervised."""
+    ok = src >= 0
+    src = np.where(ok, src, 0)
     c = cube[..., src].copy()
     c[..., ~ok] = 0.0
     fr = first_return[src].copy()
@@ -220,14 +226,7 @@ def shift_frame(cube: np.ndarray, first_return: np.ndarray, mask: np.ndarray, k:
     if abs(k) >= a:
         raise DatasetError(f"azimuth shift {k} is not smaller than the {a} columns")
     src = np.arange(a) - k
-    ok = (src >= 0) & (src < a)
-    src = np.where(ok, src, 0)
-    c = cube[..., src].copy()
-    c[..., ~ok] = 0.0
-    fr = first_return[src].copy()
-    m = mask[:, src].copy()
-    m[:, ~ok] = False
-    return c, fr, m
+    return _take_columns(cube, first_return, mask, np.where(src < a, src, -1))
 
 
 def doppler_flip_index(doppler_bins: int) -> np.ndarray:
