@@ -63,6 +63,7 @@ DEFAULTS = {
     "init_from": None,
     "freeze_single_frame": True,
     "norm_fit_frames": 32,
+    "ema_decay": None,  # None: validate and ship the trained weights; d in (0, 1): their EMA (see WeightEma)
     "num_workers": 0,
     "threads": 2,
 }
@@ -143,6 +144,7 @@ class Trainer:
         self.geometry = self.train_set.geometry
         self.geometry_json = next(iter(self.train_set.scenes.values())).meta.get("geometry")
         self.model = self.build_model().to(self.device)
+        self.ema = WeightEma(self.model, cfg["ema_decay"]) if cfg.get("ema_decay") is not None else None
         params = [p for p in self.model.parameters() if p.requires_grad]
         oc = optimizer_config(cfg)
         if oc["kind"] == "adam":
@@ -243,7 +245,10 @@ class Trainer:
                                    lam=tuple(float(x) for x in self.cfg["loss_lambda"]))
 
     def forward(self, batch, train: bool):
-        net = self.ddp if (train and self.ddp is not None) else self.model
+        if train:
+            net = self.ddp if self.ddp is not None else self.model
+        else:
+            net = self.ema.model if self.ema is not None else self.model
         return net(model_input(self.model, batch["cube"].to(self.device)))
 
     def train_epoch(self) -> dict:
@@ -271,6 +276,8 @@ class Trainer:
             self.opt.zero_grad(set_to_none=True)
             loss.backward()
             self.opt.step()
+            if self.ema is not None:
+                self.ema.update(self.model)
             losses.append(loss.item())
             n += batch["cube"].shape[0]
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}")
@@ -287,6 +294,8 @@ class Trainer:
     @torch.no_grad()
     def evaluate(self, dataset, desc="val") -> dict:
         self.model.eval()
+        if self.ema is not None:
+            self.ema.model.eval()
         loader = DataLoader(dataset, batch_size=int(self.cfg["batch_size"]), shuffle=False, collate_fn=collate)
         seq = SequenceMetrics(self.geometry.range_bin_m)
         losses, weights = [], []
@@ -308,9 +317,15 @@ class Trainer:
         return s
 
     # ---- checkpoints ---------------------------------------------------------------------
-    def state(self) -> dict:
+    def state(self, best: bool = False) -> dict:
+        """A checkpoint. With `ema_decay` set, `last.pt` holds the trained weights under `model`
+        and their average under `ema` (to resume both); `best.pt` holds the weights that were
+        validated, the average, under `model` (what evaluation, warm starts and export load)."""
+        weights = self.ema.model.state_dict() if (best and self.ema is not None) else self.model.state_dict()
+        extra = {"ema": self.ema.state_dict()} if (self.ema is not None and not best) else {}
         return {
-            "config": self.cfg, "model": self.model.state_dict(), "optimizer": self.opt.state_dict(),
+            **extra,
+            "config": self.cfg, "model": weights, "optimizer": self.opt.state_dict(),
             "scheduler": self.sched.state_dict(), "epoch": self.epoch, "best": self.best, "history": self.history,
             "elapsed": self.elapsed, "split": self.split,
             "rng": {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()},
@@ -320,7 +335,7 @@ class Trainer:
         if self.rank == 0:
             self.out.mkdir(parents=True, exist_ok=True)
             tmp = self.out / f".{name}.tmp"
-            torch.save(self.state(), tmp)
+            torch.save(self.state(best=name == "best.pt"), tmp)
             os.replace(tmp, self.out / name)
 
     def resume(self) -> bool:
@@ -329,6 +344,10 @@ class Trainer:
             return False
         ck = torch.load(p, map_location=self.device, weights_only=False)
         self.model.load_state_dict(ck["model"])
+        if self.ema is not None:
+            if "ema" not in ck:
+                raise SystemExit(f"{p}: config sets ema_decay but the checkpoint has no `ema` weights to resume")
+            self.ema.load_state_dict(ck["ema"])
         self.opt.load_state_dict(ck["optimizer"])
         self.sched.load_state_dict(ck["scheduler"])
         self.epoch, self.best, self.history, self.elapsed = ck["epoch"], ck["best"], ck["history"], ck["elapsed"]
@@ -390,7 +409,46 @@ class Trainer:
     def load_best(self) -> None:
         p = self.out / "best.pt"
         if p.exists():
-            self.model.load_state_dict(torch.load(p, map_location=self.device, weights_only=False)["model"])
+            weights = torch.load(p, map_location=self.device, weights_only=False)["model"]
+            self.model.load_state_dict(weights)
+            if self.ema is not None:  # evaluation runs the average, which best.pt holds
+                self.ema.model.load_state_dict(weights)
+
+
+class WeightEma:
+    """Exponential moving average of a model's weights (Polyak averaging):
+    after every optimiser step θ̄ ← d·θ̄ + (1 − d)·θ for floating-point parameters and buffers
+    (batch-norm statistics included); integer buffers are copied. It starts at the initial
+    weights, so it suits warm-started runs and runs far longer than 1 / (1 − d) steps."""
+
+    def __init__(self, model: torch.nn.Module, decay: float):
+        decay = float(decay)
+        if not 0.0 < decay < 1.0:
+            raise ValueError(f"ema_decay must lie in (0, 1), got {decay}")
+        import copy
+
+        self.decay = decay
+        self.model = copy.deepcopy(model)
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+        self.steps = 0
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        src = model.state_dict()
+        for k, v in self.model.state_dict().items():
+            if v.is_floating_point():
+                v.lerp_(src[k].detach(), 1.0 - self.decay)
+            else:
+                v.copy_(src[k])
+        self.steps += 1
+
+    def state_dict(self) -> dict:
+        return {"model": self.model.state_dict(), "steps": self.steps, "decay": self.decay}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.model.load_state_dict(state["model"])
+        self.steps = int(state["steps"])
 
 
 def collate(items):

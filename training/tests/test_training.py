@@ -83,6 +83,68 @@ def test_checkpoint_resume_continues_identically(dataset, tmp_path):
         assert torch.allclose(va.float(), vb.float(), atol=1e-6), k
 
 
+def test_weight_ema_follows_its_rule():
+    from radar_ogm_train.train import WeightEma
+
+    net = torch.nn.Sequential(torch.nn.Linear(3, 2), torch.nn.BatchNorm1d(2))
+    ema = WeightEma(net, 0.9)
+    start = {k: v.clone() for k, v in net.state_dict().items()}
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(1.0)
+    net.train()
+    net(torch.randn(5, 3))  # moves the batch-norm statistics and its integer counter
+    ema.update(net)
+    now = net.state_dict()
+    for k, v in ema.model.state_dict().items():
+        if v.is_floating_point():
+            assert torch.allclose(v, 0.9 * start[k] + 0.1 * now[k], atol=1e-6), k
+        else:
+            assert torch.equal(v, now[k]), k
+    assert all(not p.requires_grad for p in ema.model.parameters())
+    for bad in (0.0, 1.0, 1.5):
+        with pytest.raises(ValueError, match="ema_decay"):
+            WeightEma(net, bad)
+
+
+def test_ema_run_validates_and_checkpoints_the_average_and_resumes_identically(dataset, tmp_path):
+    cfg = tiny_cfg(epochs=2, steps_per_epoch=3, mirror_p=0.0, ema_decay=0.5)
+    a = Trainer(cfg, dataset, tmp_path / "a", quiet=True)
+    a.fit()
+    last = torch.load(tmp_path / "a" / "last.pt", weights_only=False)
+    for k, v in a.model.state_dict().items():
+        assert torch.equal(last["model"][k], v), k
+        assert torch.equal(last["ema"]["model"][k], a.ema.model.state_dict()[k]), k
+    assert last["ema"]["steps"] == 6
+    # the average differs from the trained weights, and validation scored the average
+    assert any(not torch.equal(v, a.model.state_dict()[k]) for k, v in a.ema.model.state_dict().items()
+               if v.is_floating_point())
+    assert a.history[-1]["val_loss"] == pytest.approx(a.evaluate(a.val_set)["loss"], rel=1e-6)
+    best = torch.load(tmp_path / "a" / "best.pt", weights_only=False)
+    assert "ema" not in best
+    if a.history[-1]["best"]:
+        for k, v in a.ema.model.state_dict().items():
+            assert torch.equal(best["model"][k], v), k
+    # resuming restores the trained weights and their average
+    b1 = Trainer(dict(cfg, epochs=1), dataset, tmp_path / "b", quiet=True)
+    b1.fit()
+    b2 = Trainer(cfg, dataset, tmp_path / "b", quiet=True)
+    assert b2.resume() and b2.epoch == 1
+    b2.fit()
+    for net_a, net_b in ((a.model, b2.model), (a.ema.model, b2.ema.model)):
+        for (k, va), vb in zip(net_a.state_dict().items(), net_b.state_dict().values()):
+            assert torch.allclose(va.float(), vb.float(), atol=1e-6), k
+    # the final evaluation runs the best checkpoint's weights
+    b2.load_best()
+    for k, v in torch.load(tmp_path / "b" / "best.pt", weights_only=False)["model"].items():
+        assert torch.equal(b2.ema.model.state_dict()[k], v), k
+    # a checkpoint without an average cannot resume an averaged run
+    c = Trainer(dict(cfg, ema_decay=None, epochs=1), dataset, tmp_path / "c", quiet=True)
+    c.fit()
+    with pytest.raises(SystemExit, match="ema_decay"):
+        Trainer(cfg, dataset, tmp_path / "c", quiet=True).resume()
+
+
 @pytest.mark.parametrize("kind", ["polarnet", "temporal"])
 def test_other_models_train(dataset, tmp_path, kind):
     if kind == "polarnet":
