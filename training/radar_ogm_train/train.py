@@ -95,6 +95,31 @@ def optimizer_config(cfg: dict) -> dict:
     return {"kind": "adam", "lr": 1e-4, "weight_decay": 0.0}
 
 
+def parameter_groups(model: torch.nn.Module, oc: dict) -> list[dict]:
+    """The optimiser's parameter groups: `oc["groups"]` (optional) is a list of
+    `{"prefix": P, "lr": LR}`; a trainable parameter whose name starts with the first matching
+    P trains at that LR, every other one at `oc["lr"]` (the first group, the one the log's `lr`
+    shows). The plateau schedule scales every group by the same factor. A prefix that matches
+    no trainable parameter is an error, so a typo cannot silently train everything at the base
+    rate."""
+    rules = oc.get("groups") or []
+    for i, g in enumerate(rules):
+        if not isinstance(g, dict) or not isinstance(g.get("prefix"), str) or not isinstance(g.get("lr"), (int, float)):
+            raise SystemExit(f"optimizer.groups[{i}]: needs {{\"prefix\": str, \"lr\": number}}, got {g!r}")
+    buckets: list[list] = [[] for _ in range(len(rules) + 1)]
+    for name, p in model.named_parameters():
+        if not p.requires_grad:
+            continue
+        k = next((i + 1 for i, g in enumerate(rules) if name.startswith(g["prefix"])), 0)
+        buckets[k].append(p)
+    for i, g in enumerate(rules):
+        if not buckets[i + 1]:
+            raise SystemExit(f"optimizer.groups[{i}]: prefix `{g['prefix']}` matches no trainable parameter")
+    out = [{"params": buckets[0], "lr": float(oc["lr"])}] if buckets[0] else []
+    out += [{"params": b, "lr": float(g["lr"])} for g, b in zip(rules, buckets[1:])]
+    return out
+
+
 def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed)
@@ -145,8 +170,8 @@ class Trainer:
         self.geometry_json = next(iter(self.train_set.scenes.values())).meta.get("geometry")
         self.model = self.build_model().to(self.device)
         self.ema = WeightEma(self.model, cfg["ema_decay"]) if cfg.get("ema_decay") is not None else None
-        params = [p for p in self.model.parameters() if p.requires_grad]
         oc = optimizer_config(cfg)
+        params = parameter_groups(self.model, oc)
         if oc["kind"] == "adam":
             self.opt = torch.optim.Adam(params, lr=oc["lr"], weight_decay=oc.get("weight_decay", 0.0))
         elif oc["kind"] == "adamw":

@@ -107,6 +107,31 @@ def test_weight_ema_follows_its_rule():
             WeightEma(net, bad)
 
 
+def test_optimizer_groups_train_prefixed_parameters_at_their_own_rate(dataset, tmp_path):
+    opt = {"kind": "adam", "lr": 1e-3, "weight_decay": 0.0,
+           "groups": [{"prefix": "front.", "lr": 1e-2}, {"prefix": "backbone.unet.enc.0.", "lr": 0.0}]}
+    cfg = tiny_cfg(epochs=1, steps_per_epoch=3, optimizer=opt)
+    tr = Trainer(cfg, dataset, tmp_path / "a", quiet=True)
+    names = {id(p): n for n, p in tr.model.named_parameters()}
+    groups = [(g["lr"], {names[id(p)] for p in g["params"]}) for g in tr.opt.param_groups]
+    assert [lr for lr, _ in groups] == [1e-3, 1e-2, 0.0]
+    assert all(n.startswith("front.") for n in groups[1][1]) and groups[1][1]
+    assert all(n.startswith("backbone.unet.enc.0.") for n in groups[2][1]) and groups[2][1]
+    assert not any(n.startswith(("front.", "backbone.unet.enc.0.")) for n in groups[0][1])
+    assert sum(len(s) for _, s in groups) == len(names)
+    frozen = {n: p.detach().clone() for n, p in tr.model.named_parameters() if n in groups[2][1]}
+    moved = {n: p.detach().clone() for n, p in tr.model.named_parameters() if n in groups[0][1]}
+    tr.fit()
+    now = dict(tr.model.named_parameters())
+    # a zero rate leaves its group where it was; the base group trains
+    assert all(torch.equal(now[n].detach(), v) for n, v in frozen.items())
+    assert any(not torch.equal(now[n].detach(), v) for n, v in moved.items())
+    # a prefix that matches nothing is refused, and so is a malformed group
+    for bad in ([{"prefix": "frontend.", "lr": 1e-2}], [{"prefix": "front."}]):
+        with pytest.raises(SystemExit, match=r"optimizer\.groups\[0\]"):
+            Trainer(tiny_cfg(optimizer=dict(opt, groups=bad)), dataset, tmp_path / "b", quiet=True)
+
+
 def test_ema_run_validates_and_checkpoints_the_average_and_resumes_identically(dataset, tmp_path):
     cfg = tiny_cfg(epochs=2, steps_per_epoch=3, mirror_p=0.0, ema_decay=0.5)
     a = Trainer(cfg, dataset, tmp_path / "a", quiet=True)
