@@ -17,7 +17,8 @@ from pathlib import Path
 def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: str,
              previous_stages: list[Path] | None = None, retest: str | None = None) -> dict:
     """`previous_stages`: the cards of the models this one was initialised from (its
-    `init_from` chain); their training times are listed and summed into
+    `init_from` chain), or a stage's checkpoint (`.pt`, a stage not shipped by itself: it and
+    every `init_from` checkpoint before it); their training times are listed and summed into
     `training.total_train_time_s`, the cost of reproducing this model from scratch.
 
     `retest`: the test scene changed after training (its train and validation scenes did not):
@@ -30,6 +31,19 @@ def complete(card_path: Path, eval_path: Path, dataset_command: str, reproduce: 
     total = float(card["training"].get("train_time_s", 0.0))
     stages = []
     for prev in previous_stages or []:
+        if Path(prev).suffix == ".pt":
+            # a stage that is not shipped by itself: its checkpoint and every `init_from` before it
+            from .ensemble import EnsembleError, checkpoint_chain
+
+            try:
+                chain = checkpoint_chain(prev)
+            except EnsembleError as e:
+                raise SystemExit(str(e))
+            for st in chain:
+                stages.append({"checkpoint": st["checkpoint"], "config": st["config"],
+                               "total_train_time_s": st["train_time_s"]})
+                total += st["train_time_s"]
+            continue
         try:
             pt = json.loads(Path(prev).read_text())["training"]
         except (OSError, KeyError, json.JSONDecodeError) as e:
@@ -66,7 +80,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dataset-command", required=True)
     ap.add_argument("--reproduce", required=True)
     ap.add_argument("--previous-stage", action="append", default=[],
-                    help="card of a model this one was initialised from (repeatable)")
+                    help="card (or checkpoint, .pt) of a model this one was initialised from (repeatable)")
     ap.add_argument("--retest", metavar="REASON",
                     help="the test scene changed after training: replace metrics.test by the evaluation "
                          "and record REASON")

@@ -171,7 +171,7 @@ def check_parity(path: str | Path, atol: float = 1e-4) -> float:
 def export_trained(model: nn.Module, out_dir: str | Path, name: str, geometry: Geometry, training: dict,
                    card: dict | None = None, geometry_json: dict | None = None) -> list[Path]:
     """Export a trained model (and, for a temporal model, its two graphs) into `out_dir`."""
-    from .models import FirstReturnModel, PolarNetModel, TemporalModel
+    from .models import FirstReturnEnsemble, FirstReturnModel, PolarNetModel, TemporalModel
 
     out_dir = Path(out_dir)
     paths = []
@@ -192,7 +192,7 @@ def export_trained(model: nn.Module, out_dir: str | Path, name: str, geometry: G
         export_onnx(model, "polarnet", parity_input("polarnet", geometry), p, geometry, model.variant, training, card,
                     geometry_json)
         paths.append(p)
-    elif isinstance(model, FirstReturnModel):
+    elif isinstance(model, (FirstReturnModel, FirstReturnEnsemble)):
         p = out_dir / f"{name}.onnx"
         export_onnx(model, "first_return", parity_input("first_return", geometry), p, geometry, model.variant, training,
                     card, geometry_json)

@@ -457,6 +457,41 @@ class FirstReturnModel(nn.Module):
         return self.mirror.combine(logits, self.backbone(self.front(self.mirror.cube(radar_cube))))
 
 
+class FirstReturnEnsemble(nn.Module):
+    """Several trained single-frame first-return models as one: `radar_cube` (N, D, R, A) raw →
+    `first_return_logits` (N, A, R+1) = log of the mean of the members' first-return
+    distributions, log((1/M) Σ_m softmax(z_m)), column by column (with `mirror_average` each
+    member is first averaged with its mirror, so every one of the 2M passes weighs 1/(2M)).
+    The output is a log-probability, so its argmax and its softmax are those of the mean
+    distribution; the ONNX contract is that of a single `first_return` model. Members are
+    trained separately (`radar_ogm_train.ensemble`), not through the ensemble."""
+
+    kind = "first_return"
+
+    def __init__(self, members: Sequence[FirstReturnModel]):
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError(f"an ensemble needs at least two members, got {len(members)}")
+        for i, m in enumerate(members):
+            if not isinstance(m, FirstReturnModel):
+                raise ValueError(f"ensemble member {i} is a {type(m).__name__}, not a single-frame first-return model")
+            g0, g = members[0].geometry, m.geometry
+            if (g.doppler_bins, g.range_bins, g.azimuth_bins) != (g0.doppler_bins, g0.range_bins, g0.azimuth_bins):
+                raise ValueError(f"ensemble member {i} is built for a {g.doppler_bins}×{g.range_bins}×{g.azimuth_bins} "
+                                 f"cube, member 0 for {g0.doppler_bins}×{g0.range_bins}×{g0.azimuth_bins}")
+        self.members = nn.ModuleList(members)
+        self.geometry = members[0].geometry
+        self.variant = "ensemble(" + ",".join(m.variant for m in members) + ")"
+
+    @property
+    def mirror_average(self) -> bool:
+        return all(m.mirror_average for m in self.members)
+
+    def forward(self, radar_cube):
+        lp = torch.stack([torch.log_softmax(m(radar_cube), dim=-1) for m in self.members])
+        return torch.logsumexp(lp, dim=0) - math.log(len(self.members))
+
+
 class TemporalFusion(nn.Module):
     """Causal spatial-attention fusion (eqs. 3.53–3.59): per frame s_i = conv1×1(ReLU(conv3×3
     (C → 8))), learnable prior b_i, α = softmax over the K frames per cell, fused = Σ α_i F_i."""
@@ -662,7 +697,8 @@ def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
     """A model from a config's `model` section: {"kind": "first_return" | "temporal" |
     "polarnet", "encoder": ..., "widths": [...], "enc_channels": 16, "cat_channels": null,
     "head": "softmax" | "hazard", "maxskip_norm": "cube" | "own", "mirror_average": false}
-    (`mirror_average`: first-return and temporal models)."""
+    (`mirror_average`: first-return and temporal models), or {"kind": "ensemble", "members":
+    [first-return sections]} (`FirstReturnEnsemble`)."""
     kind = cfg.get("kind", "first_return")
     widths = tuple(cfg.get("widths", (8, 16, 32, 64, 128)))
     if kind == "first_return":
@@ -675,7 +711,15 @@ def build_model(cfg: dict, geometry: Geometry) -> nn.Module:
                              cfg.get("maxskip_norm", "cube"), bool(cfg.get("mirror_average", False)))
     if kind == "polarnet":
         return PolarNetModel(geometry, tuple(cfg.get("widths", (16, 32, 64, 128))))
-    raise ValueError(f"unknown model kind `{kind}` (first_return, temporal, polarnet)")
+    if kind == "ensemble":
+        members = cfg.get("members")
+        if not isinstance(members, list) or not all(isinstance(m, dict) for m in members):
+            raise ValueError("ensemble: `members` must be a list of first-return model sections")
+        for i, m in enumerate(members):
+            if m.get("kind", "first_return") != "first_return":
+                raise ValueError(f"ensemble: members[{i}] is of kind `{m.get('kind')}`, not first_return")
+        return FirstReturnEnsemble([build_model(m, geometry) for m in members])
+    raise ValueError(f"unknown model kind `{kind}` (first_return, temporal, polarnet, ensemble)")
 
 
 @torch.no_grad()

@@ -56,3 +56,26 @@ def test_retest_replaces_the_test_metrics_and_says_why(tmp_path):
     assert out["metrics"]["test"] == new_row and out["metrics"]["val"] == {"mae_m": 6.0}
     assert out["metrics"]["test_note"].startswith("scene 6 changed") and "models/m.onnx" in out["metrics"]["test_note"]
     assert json.loads(card.read_text()) == out
+
+
+def test_card_sums_a_checkpoint_stage_and_its_init_from_chain(tmp_path):
+    """A previous stage given as a checkpoint (a stage not shipped by itself, e.g. an ensemble
+    member): its own training time and that of every `init_from` checkpoint before it."""
+    import pytest
+    import torch
+
+    row = {"iou_free": 0.7, "iou_unfree": 0.6, "miou": 0.65, "mae_m": 7.0, "mae_var_m2": 1.0, "frames": 5}
+    ev = tmp_path / "e.json"
+    ev.write_text(json.dumps({"evaluated": "test", "rows": {"model": row}}))
+    a, b = tmp_path / "a.pt", tmp_path / "b.pt"
+    torch.save({"config": {"name": "dmax", "seed": 0}, "model": {}, "elapsed": 1400.0, "epoch": 25}, a)
+    torch.save({"config": {"name": "cube", "seed": 0, "init_from": str(a)}, "model": {}, "elapsed": 200.0,
+                "epoch": 2}, b)
+    card = tmp_path / "t.card.json"
+    card.write_text(json.dumps({"training": {"train_time_s": 300.0}}))
+    out = complete(card, ev, "sim", "train t", [b])
+    assert out["training"]["total_train_time_s"] == 1900.0
+    assert [s["config"] for s in out["training"]["previous_stages"]] == ["dmax", "cube"]
+    (tmp_path / "junk.pt").write_text("not a checkpoint")
+    with pytest.raises(SystemExit, match="junk.pt"):
+        complete(card, ev, "sim", "train t", [tmp_path / "junk.pt"])

@@ -361,3 +361,68 @@ def test_evaluate_refuses_an_encoder_without_its_head(dataset, tmp_path):
         with pytest.raises(SystemExit) as e:
             evaluate.main(args + ["--data", str(dataset)])
         assert e.value.code == 2, args
+
+
+def test_ensemble_averages_member_distributions_and_round_trips(dataset, tmp_path):
+    """`radar_ogm_train.ensemble`: two members trained separately (the second warm-started from
+    a Doppler-max stage) become one model whose output is the log of the mean of the members'
+    (mirror-averaged) distributions; its checkpoint reloads through `evaluate.load_model`, its
+    card sums every stage's training time, its ONNX graph equals PyTorch to 1e-4; members of
+    another kind or trained on another split are refused, naming the member."""
+    from radar_ogm_train import ensemble
+    from radar_ogm_train.evaluate import load_model
+    from radar_ogm_train.export import check_parity, read_metadata
+    from radar_ogm_train.models import FirstReturnEnsemble
+
+    a_cfg = tiny_cfg(steps_per_epoch=2)
+    a_cfg["model"] = {"kind": "first_return", "encoder": "dse", "widths": [4, 8]}
+    a = Trainer(a_cfg, dataset, tmp_path / "a", quiet=True)
+    a.fit()
+    d_cfg = tiny_cfg(steps_per_epoch=2, seed=1)
+    d_cfg["model"] = {"kind": "first_return", "encoder": "doppler_max", "widths": [4, 8]}
+    Trainer(d_cfg, dataset, tmp_path / "d", quiet=True).fit()
+    b_cfg = tiny_cfg(steps_per_epoch=2, seed=1, init_from=str(tmp_path / "d" / "best.pt"))
+    b_cfg["model"] = {"kind": "first_return", "encoder": "dse_maxskip", "widths": [4, 8], "maxskip_norm": "own"}
+    Trainer(b_cfg, dataset, tmp_path / "b", quiet=True).fit()
+    members = [str(tmp_path / "a" / "best.pt"), str(tmp_path / "b" / "best.pt")]
+    out = tmp_path / "ens"
+    args = ["--data", str(dataset), "--out", str(out), "--export-dir", str(tmp_path / "models"), "--export-name", "fr"]
+    assert ensemble.main([x for m in members for x in ("--member", m)] + ["--mirror-average"] + args) == 0
+
+    g = a.geometry
+    model = load_model(str(out / "best.pt"), g)
+    assert isinstance(model, FirstReturnEnsemble) and model.mirror_average
+    x = torch.stack([a.train_set[i]["cube"] for i in range(3)])
+    singles = []
+    for p in members:
+        m = load_model(p, g)
+        m.mirror = __import__("radar_ogm_train.models").models.MirrorAverage(g)
+        with torch.no_grad():
+            singles.append(torch.softmax(m(x), -1))
+    with torch.no_grad():
+        got = model(x)
+    want = torch.log((singles[0] + singles[1]) / 2)
+    assert torch.allclose(got, want, atol=1e-5)
+    assert torch.allclose(got.exp().sum(-1), torch.ones(got.shape[:-1]), atol=1e-5)
+    assert not torch.allclose(singles[0], singles[1], atol=1e-3), "members must differ for the test to mean anything"
+
+    card = json.loads((tmp_path / "models" / "fr.card.json").read_text())
+    chains = card["training"]["members"]
+    assert [len(c) for c in chains] == [1, 2], "member b's chain holds its Doppler-max stage"
+    assert card["training"]["train_time_s"] == pytest.approx(sum(s["train_time_s"] for c in chains for s in c))
+    assert card["training"]["train_time_s"] > 0
+    assert read_metadata(tmp_path / "models" / "fr.onnx")["radar_ogm.kind"] == "first_return"
+    assert check_parity(tmp_path / "models" / "fr.onnx") <= 1e-4
+    result = json.loads((out / "result.json").read_text())
+    assert 0.0 <= result["val"]["miou"] <= 1.0 and "test" in result
+
+    # refusals: a PolarNet member; a member trained on another split
+    p_cfg = tiny_cfg(steps_per_epoch=1)
+    p_cfg["model"] = {"kind": "polarnet", "widths": [4, 8]}
+    Trainer(p_cfg, dataset, tmp_path / "p", quiet=True).fit()
+    with pytest.raises(SystemExit, match=r"member 1 .*polarnet"):
+        ensemble.main(["--member", members[0], "--member", str(tmp_path / "p" / "best.pt"), "--no-export"] + args[:4])
+    s_cfg = tiny_cfg(steps_per_epoch=1, split={"train": [1, 3], "val": [2], "test": [6]})
+    Trainer(s_cfg, dataset, tmp_path / "s", quiet=True).fit()
+    with pytest.raises(SystemExit, match=r"member 1 .*split"):
+        ensemble.main(["--member", members[0], "--member", str(tmp_path / "s" / "best.pt"), "--no-export"] + args[:4])
