@@ -30,6 +30,8 @@
 //! * [`metrics`] (thesis §3.2.4): an [`Evaluator`] compares a prediction with the LiDAR-derived
 //!   target over the [`ValidMask`] only (IoU_free, IoU_unfree, mIoU, first-return MAE);
 //!   [`SequenceMetrics`] and [`MetricsReport`] give sequence means and a comparison table.
+//! * [`bootstrap`]: block-bootstrap confidence intervals of sequence metrics and of paired
+//!   margins between two methods (a ratio of MAEs, a difference of mIoUs) over the same frames.
 //! * [`pipeline`]: the one frame path — [`Pipeline`](pipeline::Pipeline) drives a source through
 //!   an optional frontend, an estimator and the [`Evaluator`] frame by frame, with the labels of a
 //!   [`LabelSource`](pipeline::LabelSource) (LiDAR [`Labeler`](labels::Labeler) or a scene's
@@ -60,6 +62,7 @@
 pub mod accumulate;
 pub mod adc;
 pub mod atomic;
+pub mod bootstrap;
 pub mod check;
 pub mod convert;
 pub mod cube;

@@ -59,6 +59,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
+use radar_ogm::bootstrap::{BlockBootstrap, Interval};
 use radar_ogm::dataset::SceneReader;
 use radar_ogm::metrics::{FrameMetrics, MethodSummary, SequenceMetrics};
 use radar_ogm::pipeline::{FrameOutcome, Pipeline, PipelineOptions, SceneLabels};
@@ -194,6 +195,11 @@ pub struct CompareOptions {
     pub pictures: bool,
     /// Print the tables to stdout.
     pub print: bool,
+    /// Block-bootstrap intervals and paired margins of the thesis split ([`Margins`]); `None`:
+    /// none computed.
+    pub bootstrap: Option<BlockBootstrap>,
+    /// Row names the paired margins are taken against (those that ran).
+    pub margin_references: Vec<String>,
 }
 
 impl Default for CompareOptions {
@@ -210,8 +216,16 @@ impl Default for CompareOptions {
             progress: true,
             pictures: true,
             print: true,
+            bootstrap: Some(BlockBootstrap::default()),
+            margin_references: default_margin_references(),
         }
     }
+}
+
+/// The rows margins are taken against by default: the classical estimator and the no-radar
+/// baseline.
+pub fn default_margin_references() -> Vec<String> {
+    vec!["cfar-ism".into(), "column-prior".into()]
 }
 
 /// One row of the comparison: a named estimator config.
@@ -535,6 +549,179 @@ pub struct Report {
     /// the frames of every fold.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub skipped_frames: Vec<SkippedFrame>,
+    /// Block-bootstrap intervals and paired margins (thesis split; absent with `--split loso`
+    /// or `--bootstrap-resamples 0`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margins: Option<Margins>,
+}
+
+/// `report.json`'s `margins`: how much each figure depends on which frames were scored
+/// ([`radar_ogm::bootstrap`]: circular blocks of consecutive frames, resampled per test scene).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Margins {
+    /// The bootstrap's settings (block length in frames, resamples, level, seed).
+    pub bootstrap: BlockBootstrap,
+    /// The rows the paired margins are taken against (those that ran).
+    pub references: Vec<String>,
+    /// One entry per scored row, in table order.
+    pub methods: Vec<MarginRow>,
+}
+
+/// A row's intervals.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarginRow {
+    /// Row name.
+    pub name: String,
+    /// Frames of the row.
+    pub frames: usize,
+    /// Mean first-return MAE, m.
+    pub mae_m: Interval,
+    /// Mean mIoU.
+    pub miou: Interval,
+    /// Paired margins against each reference (not against itself).
+    pub against: Vec<PairedMargin>,
+}
+
+/// A row against a reference row over the frames both scored, resampled together.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairedMargin {
+    /// The reference row.
+    pub reference: String,
+    /// Frames both rows scored.
+    pub frames: usize,
+    /// MAE(row) / MAE(reference); `null` where the reference's MAE is 0 (on the frames or on
+    /// a resample of them), so that the ratio is undefined.
+    pub mae_ratio: Option<Interval>,
+    /// mIoU(row) − mIoU(reference).
+    pub miou_difference: Interval,
+}
+
+/// One row's per-frame values, paired by (scene, frame) with another's where asked: the scene
+/// lengths (in order) and the aligned series.
+fn aligned(frames: &[FrameScore], other: Option<&[FrameScore]>) -> (Vec<usize>, Vec<FrameMetrics>, Vec<FrameMetrics>) {
+    let theirs: BTreeMap<(usize, usize), FrameMetrics> =
+        other.map(|o| o.iter().map(|f| ((f.0, f.1), f.2)).collect()).unwrap_or_default();
+    let mut groups: Vec<usize> = Vec::new();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let mut last_scene = None;
+    for &(scene, frame, m) in frames {
+        let pair = match other {
+            Some(_) => match theirs.get(&(scene, frame)) {
+                Some(&t) => Some(t),
+                None => continue,
+            },
+            None => None,
+        };
+        if last_scene != Some(scene) {
+            groups.push(0);
+            last_scene = Some(scene);
+        }
+        if let Some(g) = groups.last_mut() {
+            *g += 1;
+        }
+        a.push(m);
+        if let Some(t) = pair {
+            b.push(t);
+        }
+    }
+    (groups, a, b)
+}
+
+/// The intervals of every row and its paired margins against each reference row present in
+/// `per_frame` (per-frame metrics per row, frames in scene order).
+pub fn margins(
+    per_frame: &[(String, Vec<FrameScore>)],
+    references: &[String],
+    bootstrap: &BlockBootstrap,
+) -> Result<Margins> {
+    bootstrap.validate()?;
+    let present: Vec<String> = references.iter().filter(|r| per_frame.iter().any(|(n, _)| n == *r)).cloned().collect();
+    let mut methods = Vec::new();
+    for (name, frames) in per_frame {
+        let (groups, a, _) = aligned(frames, None);
+        let mae: Vec<f64> = a.iter().map(|m| m.mae_m).collect();
+        let miou: Vec<f64> = a.iter().map(|m| m.miou).collect();
+        let mut against = Vec::new();
+        for r in &present {
+            if r == name {
+                continue;
+            }
+            let Some((_, theirs)) = per_frame.iter().find(|(n, _)| n == r) else { continue };
+            let (groups, a, b) = aligned(frames, Some(theirs));
+            if a.is_empty() {
+                continue;
+            }
+            let col = |v: &[FrameMetrics], f: fn(&FrameMetrics) -> f64| v.iter().map(f).collect::<Vec<f64>>();
+            let (num, den) = (col(&a, |m| m.mae_m), col(&b, |m| m.mae_m));
+            // Inputs are finite (metrics) and of equal length, and the settings were checked
+            // above, so the only failure left is a zero MAE of the reference: undefined, not an error.
+            let mae_ratio = bootstrap.ratio_of_means(&format!("MAE of `{name}` / `{r}`"), &groups, &num, &den).ok();
+            against.push(PairedMargin {
+                reference: r.clone(),
+                frames: a.len(),
+                mae_ratio,
+                miou_difference: bootstrap.difference_of_means(
+                    &format!("mIoU of `{name}` − `{r}`"),
+                    &groups,
+                    &col(&a, |m| m.miou),
+                    &col(&b, |m| m.miou),
+                )?,
+            });
+        }
+        methods.push(MarginRow {
+            name: name.clone(),
+            frames: a.len(),
+            mae_m: bootstrap.mean(&format!("MAE of `{name}`"), &groups, &mae)?,
+            miou: bootstrap.mean(&format!("mIoU of `{name}`"), &groups, &miou)?,
+            against,
+        });
+    }
+    Ok(Margins { bootstrap: *bootstrap, references: present, methods })
+}
+
+/// The margins as a Markdown table (one column pair per reference).
+pub fn margins_table(m: &Margins) -> String {
+    let mut s = String::new();
+    let iv = |i: &Interval, p: usize| format!("{:.p$} [{:.p$}, {:.p$}]", i.estimate, i.lo, i.hi);
+    let mut head = "| method | frames | MAE (m) | mIoU |".to_string();
+    let mut rule = "|---|---:|---:|---:|".to_string();
+    for r in &m.references {
+        let _ = write!(head, " MAE / {r} | mIoU − {r} |");
+        rule.push_str("---:|---:|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for row in &m.methods {
+        let _ = write!(s, "| {} | {} | {} | {} |", row.name, row.frames, iv(&row.mae_m, 2), iv(&row.miou, 3));
+        for r in &m.references {
+            match row.against.iter().find(|a| &a.reference == r) {
+                Some(a) => {
+                    let ratio = a.mae_ratio.as_ref().map_or("undefined (its MAE is 0)".into(), |r| iv(r, 3));
+                    let _ = write!(s, " {} | {} |", ratio, iv(&a.miou_difference, 3));
+                }
+                None => s.push_str(" – | – |"),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The paragraph above the margins table: what the brackets are.
+fn margins_note(m: &Margins) -> String {
+    format!(
+        "Brackets: {:.0} % percentile intervals of a circular block bootstrap over the scored frames \
+         ({} resamples, blocks of {} consecutive frames resampled within each test scene, seed {}; \
+         `radar_ogm::bootstrap`). A ratio or difference resamples the same frames for both rows. \
+         They show how much a figure depends on which frames of this drive were scored, not on \
+         the training seed or the world's layout.\n",
+        100.0 * m.bootstrap.level,
+        m.bootstrap.resamples,
+        m.bootstrap.block,
+        m.bootstrap.seed
+    )
 }
 
 /// Efficiency of a row (the second table; not in `report.json`).
@@ -1307,9 +1494,19 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
     };
     let (report, tables) = match options.split {
         SplitKind::Thesis => {
+            let per_frame: Vec<(String, Vec<FrameScore>)> =
+                fold0.rows.iter().map(|r| (r.row.name.clone(), r.frames.clone())).collect();
+            let margins = match &options.bootstrap {
+                Some(b) => Some(margins(&per_frame, &options.margin_references, b)?),
+                None => None,
+            };
+            let margin_section = margins
+                .as_ref()
+                .map_or(String::new(), |m| format!("\n## Margins\n\n{}\n{}", margins_note(m), margins_table(m)));
             let tables = format!(
-                "## Accuracy\n\n{}\n## Efficiency\n\n{}",
+                "## Accuracy\n\n{}{}\n## Efficiency\n\n{}",
                 accuracy_table(&methods0, &skipped),
+                margin_section,
                 efficiency_table(&efficiency, &skipped)
             );
             let report = Report {
@@ -1320,6 +1517,7 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
                 macro_: None,
                 skipped: skipped.clone(),
                 skipped_frames: skipped_frames.clone(),
+                margins,
             };
             (report, tables)
         }
@@ -1347,6 +1545,7 @@ pub fn run(options: &CompareOptions, registry: &EstimatorRegistry) -> Result<Out
                 macro_: Some(Macro { methods: macro_rows }),
                 skipped: skipped.clone(),
                 skipped_frames: skipped_frames.clone(),
+                margins: None,
             };
             (report, tables)
         }
@@ -1527,5 +1726,6 @@ pub fn score_prediction(scene: &Path, prediction: &Path, frames: Option<usize>) 
             })
             .collect(),
         skipped,
+        margins: None,
     })
 }

@@ -14,6 +14,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use nalgebra::Isometry3;
+use radar_ogm::bootstrap::BlockBootstrap;
 use radar_ogm::dataset::{write_labels, SceneMeta, SceneWriter};
 use radar_ogm::{FirstReturn, PolarGeometry, RdaCube, ValidMask};
 use radar_ogm_cli::compare::{self, builtin_rows, CompareOptions, Report, SplitKind};
@@ -204,6 +205,10 @@ fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_re
              "doppler": {"train_each_side": 2, "rank": 3}}}]}"#,
         all_keys(),
     );
+    // Two-frame blocks: with the default 20 a block covers all 8 frames and every resample is
+    // a rotation of them, so each interval would collapse onto its estimate.
+    let options =
+        CompareOptions { bootstrap: Some(BlockBootstrap { block: 2, ..BlockBootstrap::default() }), ..options };
     let out = options.out.clone();
     let outcome = compare::run(&options, &compare::default_registry()).unwrap();
     let report = &outcome.report;
@@ -255,8 +260,14 @@ fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_re
             assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{}: {x} vs {y}", m.name);
         }
     }
+    check_margins(report, methods);
+    assert_eq!(
+        back.margins.as_ref().map(|m| (&m.references, m.methods.len())),
+        report.margins.as_ref().map(|m| (&m.references, m.methods.len()))
+    );
     let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(raw["geometry"], report.geometry.as_str());
+    assert_eq!(raw["margins"]["bootstrap"]["block"], 2);
     for key in ["train", "validation", "test"] {
         assert!(raw["split"][key].is_array(), "split.{key}");
     }
@@ -267,6 +278,8 @@ fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_re
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("| oracle | 1.000 | 1.000 | 1.000 | 0.00 |"), "{md}");
     assert!(md.contains("peak RSS"), "{md}");
+    assert!(md.contains("## Margins") && md.contains("| MAE / cfar-ism | mIoU − cfar-ism |"), "{md}");
+    assert!(md.contains("| oracle | 8 | 0.00 [0.00, 0.00] | 1.000 [1.000, 1.000] |"), "{md}");
 
     // Pictures: the two curves and the chosen frames, big, colourful, with every row in the legend.
     let names: Vec<&str> = methods.iter().map(|m| m.name.as_str()).collect();
@@ -285,6 +298,88 @@ fn thesis_comparison_has_every_row_the_oracle_is_perfect_and_the_pictures_are_re
         panel.legend.iter().any(|l| l.contains("ground truth")) && panel.legend.iter().any(|l| l == "excluded sector")
     );
     assert!(distinct_colours(&panel.path).2 >= 40, "the radar heat map has few colours");
+}
+
+/// The Margins of a thesis run: one entry per scored row whose estimates are the table's
+/// figures, inside their intervals, paired against every reference that ran except itself.
+fn check_margins(report: &Report, methods: &[compare::MethodRow]) {
+    let m = report.margins.as_ref().expect("a thesis run has margins");
+    let expected: Vec<String> =
+        compare::default_margin_references().into_iter().filter(|r| methods.iter().any(|x| &x.name == r)).collect();
+    assert_eq!(m.references, expected);
+    assert_eq!(
+        m.methods.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(),
+        methods.iter().map(|r| r.name.as_str()).collect::<Vec<_>>()
+    );
+    let by_name = |n: &str| methods.iter().find(|x| x.name == n).unwrap();
+    let mut spread = 0;
+    for row in &m.methods {
+        let t = by_name(&row.name);
+        assert_eq!(row.frames, t.frames);
+        for (iv, v) in [(row.mae_m, t.mae_m), (row.miou, t.miou)] {
+            assert!((iv.estimate - v).abs() <= 1e-12 * (1.0 + v.abs()), "{}: {iv:?} vs {v}", row.name);
+            assert!(iv.lo <= iv.estimate + 1e-12 && iv.estimate <= iv.hi + 1e-12, "{}: {iv:?}", row.name);
+            spread += usize::from(iv.hi > iv.lo);
+        }
+        let refs: Vec<&str> = m.references.iter().map(|r| r.as_str()).filter(|r| *r != row.name).collect();
+        assert_eq!(row.against.iter().map(|a| a.reference.as_str()).collect::<Vec<_>>(), refs, "{}", row.name);
+        for a in &row.against {
+            let r = by_name(&a.reference);
+            assert_eq!(a.frames, t.frames.min(r.frames));
+            let ratio = a.mae_ratio.expect("the references' MAE is > 0 on these frames");
+            let want = t.mae_m / r.mae_m;
+            assert!((ratio.estimate - want).abs() <= 1e-9 * (1.0 + want), "{}: {a:?}", row.name);
+            assert!(ratio.lo <= ratio.estimate + 1e-12 && ratio.estimate <= ratio.hi + 1e-12, "{}: {a:?}", row.name);
+            let d = t.miou - r.miou;
+            assert!((a.miou_difference.estimate - d).abs() <= 1e-12, "{}: {a:?}", row.name);
+            assert!(a.miou_difference.lo <= a.miou_difference.hi);
+        }
+    }
+    assert!(spread > 0, "every interval collapsed onto its estimate: {m:?}");
+    let oracle = m.methods.iter().find(|r| r.name == "oracle").unwrap();
+    assert_eq!((oracle.mae_m.lo, oracle.mae_m.hi, oracle.miou.lo, oracle.miou.hi), (0.0, 0.0, 1.0, 1.0));
+}
+
+#[test]
+fn bad_bootstrap_settings_are_refused_and_zero_resamples_leave_margins_out() {
+    let f = fixture();
+    let run = |extra: &[&str], out: &str| {
+        Command::new(env!("CARGO_BIN_EXE_radar-ogm"))
+            .args(["compare", "--quiet", "--no-pictures", "--estimators", "always-no-hit,column-prior,oracle"])
+            .args(extra)
+            .arg("--data")
+            .arg(&f.data)
+            .arg("--out")
+            .arg(f.root.join(out))
+            .arg("--models")
+            .arg(&f.models)
+            .output()
+            .unwrap()
+    };
+    let bad = run(&["--bootstrap-block", "0"], "bootstrap_bad");
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("bootstrap.block"), "{err}");
+    let off = run(&["--bootstrap-resamples", "0"], "bootstrap_off");
+    assert!(off.status.success(), "{}", String::from_utf8_lossy(&off.stderr));
+    let text = std::fs::read_to_string(f.root.join("bootstrap_off/report.json")).unwrap();
+    let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert!(raw.get("margins").is_none(), "{text}");
+    assert!(!String::from_utf8_lossy(&off.stdout).contains("## Margins"));
+    // A named reference: the margins are taken against it.
+    let named = run(&["--margin-against", "oracle"], "bootstrap_named");
+    assert!(named.status.success(), "{}", String::from_utf8_lossy(&named.stderr));
+    let report: Report =
+        serde_json::from_str(&std::fs::read_to_string(f.root.join("bootstrap_named/report.json")).unwrap()).unwrap();
+    let m = report.margins.unwrap();
+    assert_eq!(m.references, vec!["oracle".to_string()]);
+    let prior = m.methods.iter().find(|r| r.name == "column-prior").unwrap();
+    // Against a perfect reference (MAE 0 on every frame) the ratio is undefined, the mIoU
+    // difference is not; the run does not fail.
+    assert_eq!(prior.against.len(), 1, "{prior:?}");
+    assert!(prior.against[0].mae_ratio.is_none(), "{prior:?}");
+    assert!(prior.against[0].miou_difference.estimate < 0.0, "{prior:?}");
+    let md = std::fs::read_to_string(f.root.join("bootstrap_named/report.md")).unwrap();
+    assert!(md.contains("undefined (its MAE is 0)"), "{md}");
 }
 
 #[test]
@@ -351,6 +446,7 @@ fn loso_has_one_block_per_scene_and_the_macro_row() {
     assert!(stdout.contains("Macro mean ± std over 3 folds"), "{stdout}");
     let report: Report = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert!(report.methods.is_none());
+    assert!(report.margins.is_none(), "margins are for the thesis split");
     let folds = report.folds.unwrap();
     assert_eq!(folds.iter().map(|f| f.test_scene).collect::<Vec<_>>(), SCENES.to_vec());
     for fold in &folds {

@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use radar_ogm::bootstrap::BlockBootstrap;
+
 use crate::compare::{self, CompareOptions, SplitKind};
 
 /// Every estimator over the test scenes: tables, `OUT/report.md`, `OUT/report.json`, pictures.
@@ -40,6 +42,15 @@ pub struct Args {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Frames per block of the bootstrap behind the Margins table (2 s at 10 Hz by default).
+    #[arg(long, default_value_t = BlockBootstrap::default().block)]
+    pub bootstrap_block: usize,
+    /// Resamples of that bootstrap; 0 leaves the Margins table (and `margins` in report.json) out.
+    #[arg(long, default_value_t = BlockBootstrap::default().resamples)]
+    pub bootstrap_resamples: usize,
+    /// Rows the Margins table compares every row with (ratio of MAEs, difference of mIoUs).
+    #[arg(long, value_delimiter = ',', default_values_t = compare::default_margin_references())]
+    pub margin_against: Vec<String>,
 }
 
 impl Args {
@@ -57,6 +68,12 @@ impl Args {
             progress: !self.quiet,
             pictures: !self.no_pictures,
             print: true,
+            bootstrap: (self.bootstrap_resamples > 0).then(|| BlockBootstrap {
+                block: self.bootstrap_block,
+                resamples: self.bootstrap_resamples,
+                ..BlockBootstrap::default()
+            }),
+            margin_references: self.margin_against.clone(),
         }
     }
 }
