@@ -137,7 +137,13 @@ class Scene:
 
     @property
     def number(self) -> int | None:
-        """The scene number of a `scene_N` folder (or `provenance.scene_number`)."""
+        """The scene number: N of a `scene_N` folder (the number `find_scenes` and the splits
+        use), else `provenance.scene_number`, else the folder name's trailing digits. A dataset
+        may gather drives of one preset from several simulator runs under other numbers (e.g.
+        seed 1's `scene_1` linked as `scene_11`); the folder's number is the one that counts."""
+        m = re.fullmatch(r"scene_(\d+)", self.path.name)
+        if m:
+            return int(m.group(1))
         prov = self.meta.get("provenance") or {}
         if isinstance(prov, dict) and isinstance(prov.get("scene_number"), int):
             return prov["scene_number"]
@@ -282,7 +288,15 @@ class FrameDataset(Dataset):
         doppler_roll: bool = False,
         azimuth_shift: int = 0,
     ):
-        self.scenes = {s.number if s.number is not None else i: s for i, s in enumerate(scenes)}
+        self.scenes: dict[int, Scene] = {}
+        for i, s in enumerate(scenes):
+            key = s.number if s.number is not None else i
+            if key in self.scenes:
+                # Two drives under one number would leave one of them out of every epoch.
+                raise DatasetError(
+                    f"scenes {self.scenes[key].path} and {s.path} both have scene number {key}; "
+                    "give each drive its own scene_N folder")
+            self.scenes[key] = s
         if not self.scenes:
             raise DatasetError("a FrameDataset needs at least one scene")
         geoms = {(s.geometry.cube_shape()) for s in self.scenes.values()}

@@ -32,6 +32,28 @@ def test_scene_folder_round_trip(tmp_path, tiny, dtype):
     assert find_scenes(tmp_path) == {3: p}
 
 
+def test_drives_linked_under_other_numbers_keep_their_folder_number(tmp_path, tiny):
+    # Seed 1's `scene_1` (provenance scene_number 1) linked into a dataset as `scene_11`
+    # must be a scene of its own, not overwrite scene 1 (which silently halved the data).
+    a = write_synthetic_scene(tmp_path / "run0" / "scene_1", tiny, 4, seed=1, number=1)
+    b = write_synthetic_scene(tmp_path / "run1" / "scene_1", tiny, 6, seed=2, number=1)
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    (mixed / "scene_1").symlink_to(a, target_is_directory=True)
+    (mixed / "scene_11").symlink_to(b, target_is_directory=True)
+    found = find_scenes(mixed)
+    assert sorted(found) == [1, 11]
+    scenes = [Scene(found[1]), Scene(found[11])]
+    assert [s.number for s in scenes] == [1, 11]
+    ds = FrameDataset(scenes)
+    assert sorted(ds.scenes) == [1, 11] and len(ds) == 10
+    assert sorted({ds[i]["scene"] for i in range(len(ds))}) == [1, 11]
+    # Two folders that do resolve to one number are refused, naming both.
+    other = write_synthetic_scene(tmp_path / "run2" / "s", tiny, 3, seed=3, number=1)
+    with pytest.raises(DatasetError, match="both have scene number 1"):
+        FrameDataset([Scene(a), Scene(other)])
+
+
 def test_bad_folders_are_named_errors(tmp_path, tiny):
     p = write_synthetic_scene(tmp_path / "scene_1", tiny, 3)
     np.save(p / "first_return.npy", np.full((3, tiny.azimuth_bins), tiny.range_bins + 1, np.int16))
