@@ -1,6 +1,7 @@
 """Is a dataset folder the complete output of one `radar-ogm simulate` command?
 
     python -m radar_ogm_train.check_dataset data/sim --scenes 7 --frames 500
+    python -m radar_ogm_train.check_dataset data/sim_seed1 --scenes 7 --frames 500 --only 1,3,4,5,7
 
 Exit status 0 when every `scene_N` (N = 1..scenes) has its `scene.json` recording `frames`
 frames and its `cubes.npy` and label file `first_return.npy` with that many rows; otherwise 1, with one line per
@@ -19,11 +20,13 @@ from pathlib import Path
 import numpy as np
 
 
-def dataset_problems(root: str | Path, scenes: int, frames: int) -> list[str]:
-    """Every reason why `root` is not `scenes` scenes of `frames` frames (empty: complete)."""
+def dataset_problems(root: str | Path, scenes: int, frames: int, only: list[int] | None = None) -> list[str]:
+    """Every reason why `root` is not `scenes` scenes of `frames` frames (empty: complete);
+    with `only`, just those scene numbers (a `simulate --only` run)."""
     root = Path(root)
     problems: list[str] = []
-    for n in range(1, scenes + 1):
+    numbers = list(only) if only else list(range(1, scenes + 1))
+    for n in numbers:
         d = root / f"scene_{n}"
         meta = d / "scene.json"
         if not meta.is_file():
@@ -56,8 +59,17 @@ def main(argv=None) -> int:
     ap.add_argument("root")
     ap.add_argument("--scenes", type=int, required=True)
     ap.add_argument("--frames", type=int, required=True)
+    ap.add_argument("--only", help="comma-separated scene numbers to check (as `simulate --only`)")
     a = ap.parse_args(argv)
-    problems = dataset_problems(a.root, a.scenes, a.frames)
+    only = None
+    if a.only:
+        try:
+            only = [int(x) for x in a.only.split(",")]
+        except ValueError:
+            ap.error(f"--only: `{a.only}` is not a comma-separated list of scene numbers")
+        if any(n < 1 or n > a.scenes for n in only):
+            ap.error(f"--only: every scene number must lie in 1..{a.scenes}, got {only}")
+    problems = dataset_problems(a.root, a.scenes, a.frames, only)
     for p in problems:
         print(p, file=sys.stderr)
     return 1 if problems else 0

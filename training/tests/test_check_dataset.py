@@ -52,3 +52,13 @@ def test_unreadable_files_are_problems_not_crashes(tmp_path):
     (d / "scene.json").write_text(json.dumps({"frames": 4}))
     problems = dataset_problems(tmp_path, 1, 4)
     assert len(problems) == 1 and "cubes.npy: unreadable" in problems[0], problems
+
+
+def test_only_checks_the_named_scenes(tmp_path):
+    # A `simulate --only 1,3` folder: scenes 1 and 3, no scene 2.
+    write_scene(tmp_path, 1, 4)
+    write_scene(tmp_path, 3, 4)
+    assert dataset_problems(tmp_path, 3, 4, only=[1, 3]) == []
+    assert any("scene_2/scene.json: missing" in p for p in dataset_problems(tmp_path, 3, 4))
+    assert main([str(tmp_path), "--scenes", "3", "--frames", "4", "--only", "1,3"]) == 0
+    assert main([str(tmp_path), "--scenes", "3", "--frames", "4", "--only", "1,2"]) == 1
